@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hrt.capabilities import RobotKind
-from hrt.negotiation import ConflictGroup
+from hrt.messages import ConflictGroup
 
 
 @dataclass
@@ -33,9 +33,13 @@ class RobotBeliefs:
     xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
     energy_fraction: float = 1.0
     recharging: bool = False  # committed to recharging until the battery is full (the hysteresis)
+    # What it knows of the victims, indexed by victim id (0 .. victim_count - 1): only what it sensed or
+    # was told. Positions and needs are meaningful where ``known`` is or was true.
     known: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # per victim: believed waiting
-    known_shared: bool = False  # ``known`` is the world's snapshot (a robot that sees the whole area): read-only
-    new_sightings: list[int] = field(default_factory=list)  # sensed this tick, not yet shared
+    victim_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # where each victim lies
+    needs_supply: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # needs a resource first
+    known_shared: bool = False  # the three arrays above are the world's snapshot (it sees the whole area): read-only
+    new_sightings: list[int] = field(default_factory=list)  # sensed this tick (or changed), not yet shared
     taken: np.ndarray | None = None  # per victim: owned by a teammate for this robot's task (from the market)
     load: list[int] = field(default_factory=list)  # victims on board
     resources_left: int = 0

@@ -2,9 +2,11 @@
 
 The brain is plugged into ports only: a body (:class:`hrt.body.Body`: the kinematic fleet's
 :class:`hrt.kinematics.FleetBody` in the experiment, a UAV over MAVLink in a live mission), a clock
-(:class:`hrt.clock.Clock`), the world service (which confirms pick-ups, supplies, drop-offs and charging) and
-the team's bus. The runner feeds its inbox (sensing, teammates' reports, awards, conflicts) and ticks its tree
-at the decision rate.
+(:class:`hrt.clock.Clock`), the World port (:mod:`hrt.world_port`: the mission constants, sensing, and the
+rules that confirm pick-ups, supplies, drop-offs and charging) and the team's bus. It knows of the victims
+only what its sensors saw and its teammates reported (ids, positions, whether each needs a resource). Its
+owner (the lockstep runner, or a robot node) feeds its inbox (sensing, teammates' reports, awards,
+conflicts), hands it the team assignment, and ticks its tree at the decision rate.
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ from hrt.beliefs import RobotBeliefs
 from hrt.body import Body, BodyMode
 from hrt.bus import Bus
 from hrt.clock import Clock
+from hrt import keys
+from hrt.messages import Awards, Bid, ConflictGroup, Release, TeamAssignment, VictimReport
 from hrt.needs import Beliefs, NeedThresholds
-from hrt.negotiation import Awards, Bid, ConflictGroup, Release
-from hrt.world import World
+from hrt.world_port import WorldPort
 
 CLUSTER_RADIUS_M = 5.0  # victims this close to one another count as one spot for a round of a carrier
 CANDIDATES_KEPT = 8  # best victims a robot keeps in view (it bids for the first few)
@@ -47,14 +50,51 @@ def _neighbour_counts(xy: np.ndarray, radius_m: float, near: np.ndarray) -> np.n
     return counts
 
 
+_owned_cache: tuple[object, int, dict[str, np.ndarray]] | None = None
+
+
+def owned_masks(awards: Awards, victim_count: int) -> dict[str, np.ndarray]:
+    """The awards' owned victims as one bool mask per task (read-only; shared by every brain that got the
+    same message in this process, so a thousand teammates build it once)."""
+    global _owned_cache
+    if _owned_cache is not None and _owned_cache[0] is awards and _owned_cache[1] == victim_count:
+        return _owned_cache[2]
+    masks = {}
+    for task, ids in awards.owned.items():
+        mask = np.zeros(victim_count, dtype=bool)
+        mask[list(ids)] = True
+        masks[task] = mask
+    _owned_cache = (awards, victim_count, masks)
+    return masks
+
+
+@dataclass
+class Sensed:
+    """One tick of the robot's own sensing, as arrays: waiting victims in range (ids, positions, whether each
+    needs a resource now) and the ids in range that are gone."""
+
+    waiting: np.ndarray
+    xy: np.ndarray
+    needs_supply: np.ndarray
+    gone: np.ndarray
+
+
+@dataclass
+class SeenAll:
+    """What a robot whose sensing covers the whole area sees: every victim (shared, read-only arrays)."""
+
+    waiting: np.ndarray  # bool mask over victim ids
+    xy: np.ndarray  # (victim_count, 2)
+    needs_supply: np.ndarray  # bool mask: victims that need a resource now (the same object while none changes)
+
+
 @dataclass
 class Inbox:
     """What arrived for the robot since its last tick."""
 
-    sensed_waiting: np.ndarray | None = None
-    sensed_gone: np.ndarray | None = None
-    seen_mask: np.ndarray | None = None  # for a robot that sees the whole area: which victims wait (shared)
-    reports: list[np.ndarray] = field(default_factory=list)
+    sensed: Sensed | None = None
+    seen_all: SeenAll | None = None
+    reports: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)  # (ids, xy, needs)
     conflict: ConflictGroup | None = None
 
 
@@ -64,13 +104,12 @@ class RobotBrain:
         beliefs: RobotBeliefs,
         body: Body,
         clock: Clock,
-        world: World,
+        world: WorldPort,
         bus: Bus,
         tree: py_trees.behaviour.Behaviour,
         thresholds: NeedThresholds,
         safety_distance_m: float,
-        team_size: int,
-        search_strip: tuple[int, int],
+        assignment: TeamAssignment,
     ) -> None:
         self.beliefs = beliefs
         self.body = body
@@ -80,13 +119,14 @@ class RobotBrain:
         self.tree = tree
         self.thresholds = thresholds
         self.safety_distance_m = safety_distance_m
-        self.team_size = team_size
-        self.search_strip = search_strip  # (k, n): it sweeps strip k of n of the rescue area
+        self.constants = world.constants
+        self.team_size = 1
+        self.search_strip = (0, 1)  # (k, n): it sweeps strip k of n of the rescue area
         self.inbox = Inbox()
         self.goal_xy = beliefs.berth_xy.copy()
         self.goal_owner: object = None
         self._open_ids = _NO_IDS  # the victims it could take, last time it looked (for planning a round)
-        area = world.spec.rescue_area
+        area = self.constants.rescue_area
         corners = np.array(
             [[area.x_min_m, area.y_min_m], [area.x_min_m, area.y_max_m], [area.x_max_m, area.y_min_m],
              [area.x_max_m, area.y_max_m]]
@@ -96,11 +136,15 @@ class RobotBrain:
         self._never_sees_whole_area = beliefs.sensing_range_m < half_diagonal
         self.sees_whole_area = False
         # A teammate whose sensing covers the whole area shares what it sees (an observer in a cooperating
-        # team): then there is nothing left to search for either. Set by the runner, which knows the team.
+        # team): then there is nothing left to search for either. Told by the team assignment.
         self.teammate_sees_whole_area = False
         self._update_sees_whole_area()
-        beliefs.known = np.zeros(len(world.status), dtype=bool)
+        n = self.constants.victim_count
+        beliefs.known = np.zeros(n, dtype=bool)
+        beliefs.victim_xy = np.zeros((n, 2))
+        beliefs.needs_supply = np.zeros(n, dtype=bool)
         beliefs.resources_left = beliefs.resources_max
+        self.on_assignment(assignment)
         # the way from its shelter berth to its charging berth, in energy
         self._berth_to_charger_m = float(np.hypot(*(beliefs.berth_xy - beliefs.charger_xy)))
         for node in tree.iterate():
@@ -112,11 +156,25 @@ class RobotBrain:
         self.tree.tick_once()
         return self.tree.status
 
-    # -- inbox (called by the runner's router) -------------------------------------------------------------
+    # -- inbox (called by the runner's router or the node loop) ---------------------------------------------
+
+    def on_assignment(self, assignment: TeamAssignment) -> None:
+        """Join the team the assignment names for this robot (alone, if it names none)."""
+        b = self.beliefs
+        me = assignment.member(b.robot_id)
+        if me is None:
+            b.team, self.team_size, self.search_strip = b.robot_id, 1, (0, 1)
+            self.teammate_sees_whole_area = False
+            return
+        mates = assignment.team_of(me.team)
+        b.team = me.team
+        self.team_size = len(mates)
+        self.search_strip = (me.strip_index, me.strip_count)
+        self.teammate_sees_whole_area = any(m.sees_whole_area for m in mates)
 
     def on_awards(self, awards: Awards) -> None:
         b = self.beliefs
-        b.taken = awards.owned[b.task_kind]
+        b.taken = owned_masks(awards, self.constants.victim_count).get(b.task_kind)
         b.round_plan = awards.reserved.get(b.robot_id, ())
         if b.round_plan:  # its own reservations are not taken, for it
             b.taken = b.taken.copy()
@@ -150,43 +208,65 @@ class RobotBrain:
         if b.recharging and b.energy_fraction >= self.thresholds.recharge_until and self.body.mode != BodyMode.CHARGING:
             b.recharging = False  # full again: the commitment ends even if Recharge was preempted at the end
         b.new_sightings = []
-        if inbox.seen_mask is not None:
+        seen, sensed = inbox.seen_all, inbox.sensed
+        if seen is not None:
             # it sees the whole area: its knowledge is the world's snapshot of this tick (shared, read-only)
             if not b.known_shared:
-                b.new_sightings = np.flatnonzero(inbox.seen_mask & ~b.known).tolist()
-            b.known = inbox.seen_mask
+                fresh = seen.waiting & ~b.known
+                changed = seen.waiting & b.known & (seen.needs_supply != b.needs_supply)
+                b.new_sightings = np.flatnonzero(fresh | changed).tolist()
+            elif seen.needs_supply is not b.needs_supply:
+                # its teammates learn from it when a victim's need of a resource changed (it was supplied)
+                b.new_sightings = np.flatnonzero(seen.waiting & (seen.needs_supply != b.needs_supply)).tolist()
+            b.known, b.victim_xy, b.needs_supply = seen.waiting, seen.xy, seen.needs_supply
             b.known_shared = True
-        elif inbox.sensed_waiting is not None:
+        elif sensed is not None:
             if b.known_shared:
-                b.known = b.known.copy()
+                b.known, b.victim_xy, b.needs_supply = b.known.copy(), b.victim_xy.copy(), b.needs_supply.copy()
                 b.known_shared = False
-            fresh = inbox.sensed_waiting[~b.known[inbox.sensed_waiting]]
-            b.known[inbox.sensed_waiting] = True
-            b.new_sightings = fresh.tolist()
-        if inbox.sensed_gone is not None:
-            b.known[inbox.sensed_gone] = False
+            ids = sensed.waiting
+            was_known = b.known[ids]
+            new = ~was_known | (b.needs_supply[ids] != sensed.needs_supply)
+            b.known[ids] = True
+            b.victim_xy[ids] = sensed.xy
+            b.needs_supply[ids] = sensed.needs_supply
+            b.new_sightings = ids[new].tolist()
+            b.known[sensed.gone] = False
         if not b.known_shared:
-            for ids in inbox.reports:
+            for ids, xy, needs in inbox.reports:
                 b.known[ids] = True
+                b.victim_xy[ids] = xy
+                b.needs_supply[ids] = needs
         b.conflict = inbox.conflict
         if b.conflict is None or not b.must_give_way():
             b.yield_ticks = 0
         self.inbox = Inbox()
         if b.new_sightings and self.team_size > 1:
-            self.bus.publish(f"team/{b.team}/victims/{b.robot_id}", np.array(b.new_sightings))
+            self.report(b.new_sightings)
         self._update_sees_whole_area()
         self._plan_candidates()
 
+    def report(self, victims: list[int]) -> None:
+        """Tell the team what it knows of these victims (where they are, whether they need a resource)."""
+        b = self.beliefs
+        ids = np.asarray(victims, dtype=int)
+        self.bus.publish(keys.team_victims(b.team, b.robot_id), VictimReport(
+            robot_id=b.robot_id,
+            victim_ids=tuple(ids.tolist()),
+            xy_m=tuple(map(tuple, b.victim_xy[ids].tolist())),
+            needs_supply=tuple(b.needs_supply[ids].tolist()),
+        ))
+
     def _plan_candidates(self) -> None:
         """Feasible victims, best first, and the energy the next task needs (for the basic need)."""
-        b, world = self.beliefs, self.world
+        b = self.beliefs
         epm = b.energy_per_m
         if b.award is not None or b.recharging:
             # nothing to choose now: only the energy of what it is doing matters
             b.candidates = _NO_IDS
             b.candidate_cost_s = _NO_COSTS
             if b.award is not None:
-                v = world.victims_xy[b.award]
+                v = b.victim_xy[b.award]
                 x, y = float(b.xy[0]), float(b.xy[1])
                 needed_m = (math.hypot(v[0] - x, v[1] - y) + math.hypot(v[0] - b.berth_xy[0], v[1] - b.berth_xy[1])
                             + self._berth_to_charger_m)
@@ -202,7 +282,7 @@ class RobotBrain:
         if b.taken is not None:
             mask &= ~b.taken
         if b.task_kind == "carry":
-            mask &= ~world.needs_supply | world.supplied
+            mask &= ~b.needs_supply
             room = b.capacity - len(b.load)
             if room <= 0:
                 mask[:] = False
@@ -212,14 +292,14 @@ class RobotBrain:
                 if (mask & planned).any():
                     mask &= planned
         else:
-            mask &= world.needs_supply & ~world.supplied
+            mask &= b.needs_supply
             if b.resources_left <= 0:
                 mask[:] = False
         home_m = float(np.hypot(*(b.xy - b.berth_xy))) + self._berth_to_charger_m
         ids = np.flatnonzero(mask)
         self._open_ids = ids
         if len(ids):
-            vxy = world.victims_xy[ids]
+            vxy = b.victim_xy[ids]
             to_m = np.hypot(vxy[:, 0] - b.xy[0], vxy[:, 1] - b.xy[1])
             back_m = np.hypot(vxy[:, 0] - b.berth_xy[0], vxy[:, 1] - b.berth_xy[1])
             share = max(1, b.capacity if b.task_kind == "carry" else b.resources_max)
@@ -295,7 +375,7 @@ class RobotBrain:
         return self.body.is_busy()
 
     def victim_xy(self, victim: int) -> np.ndarray:
-        return self.world.victims_xy[victim]
+        return self.beliefs.victim_xy[victim]
 
     def believes_waiting(self, victim: int) -> bool:
         return bool(self.beliefs.known[victim])
@@ -306,7 +386,7 @@ class RobotBrain:
             return
         plans = self._round_plans(victims) if self._plans_rounds() else ()
         self.bus.publish(
-            f"team/{b.team}/bid",
+            keys.team_bid(b.team),
             Bid(b.robot_id, b.task_kind, tuple(int(v) for v in victims), tuple(float(c) for c in cost_s), plans),
         )
         b.bid_pending = True
@@ -319,15 +399,16 @@ class RobotBrain:
     def _round_plans(self, victims: np.ndarray) -> tuple[tuple[int, ...], ...]:
         """For each first victim: the rest of a full load, each the nearest open victim to the one before."""
         b, open_ids = self.beliefs, self._open_ids
+        victims_xy = b.victim_xy
         plans = []
         for first in victims:
             rest = open_ids[open_ids != first]
             if len(rest) > NEIGHBOURHOOD_KEPT:  # the round stays near its first victim: only the nearest count
-                d = np.hypot(*(self.world.victims_xy[rest] - self.world.victims_xy[first]).T)
+                d = np.hypot(*(victims_xy[rest] - victims_xy[first]).T)
                 rest = rest[np.argpartition(d, NEIGHBOURHOOD_KEPT)[:NEIGHBOURHOOD_KEPT]]
-            xy = self.world.victims_xy[rest]
+            xy = victims_xy[rest]
             free = np.ones(len(rest), dtype=bool)
-            at = self.world.victims_xy[first]
+            at = victims_xy[first]
             plan = [int(first)]
             while len(plan) < b.capacity and free.any():
                 d = np.where(free, np.hypot(xy[:, 0] - at[0], xy[:, 1] - at[1]), np.inf)
@@ -342,30 +423,34 @@ class RobotBrain:
         """Its round is over (delivered, or it goes to recharge): what it had reserved is free again."""
         b = self.beliefs
         if b.round_plan:
-            self.bus.publish(f"team/{b.team}/release", Release(b.robot_id, b.task_kind, -1, round_over=True))
+            self.bus.publish(keys.team_release(b.team), Release(b.robot_id, b.task_kind, -1, round_over=True))
             b.round_plan = ()
 
     def release_award(self, done: bool = False) -> None:
         b = self.beliefs
         if b.award is not None:
-            self.bus.publish(f"team/{b.team}/release", Release(b.robot_id, b.task_kind, b.award, done))
+            self.bus.publish(keys.team_release(b.team), Release(b.robot_id, b.task_kind, b.award, done))
             b.award = None
         b.bid_pending = False
 
     def serve(self, victim: int) -> bool:
         """Pick up (or supply) the awarded victim; the world decides."""
-        b, spec = self.beliefs, self.world.spec
+        b, constants = self.beliefs, self.constants
         if b.task_kind == "carry":
-            result = self.world.pick_up(self.body.xy, victim, len(b.load), b.capacity)
+            result = self.world.pick_up(b.robot_id, self.body.xy, victim, len(b.load), b.capacity)
             if result.ok:
                 b.load.append(victim)
                 self._forget(victim)
-                self.body.busy(spec.pick_up_time_s)
+                self.body.busy(constants.pick_up_time_s)
         else:
-            result = self.world.supply(self.body.xy, victim, b.resources_left)
+            result = self.world.supply(b.robot_id, self.body.xy, victim, b.resources_left)
             if result.ok:
                 b.resources_left -= 1
-                self.body.busy(spec.supply_time_s)
+                self.body.busy(constants.supply_time_s)
+                if not b.known_shared:
+                    b.needs_supply[victim] = False
+                if self.team_size > 1:
+                    self.report([victim])  # the carriers may take it now
         if result.ok:
             self.release_award(done=True)
         else:
@@ -381,25 +466,25 @@ class RobotBrain:
         b = self.beliefs
         if not b.load:
             return 0
-        result = self.world.drop_off(self.body.xy, b.load)
+        result = self.world.drop_off(b.robot_id, self.body.xy, b.load)
         if result.ok:
             b.load = []
             b.rounds += 1
             self.end_round()
-            self.body.busy(self.world.spec.drop_off_time_s)
+            self.body.busy(self.constants.drop_off_time_s)
         return result.count
 
     def restock(self) -> None:
         b = self.beliefs
-        if self.world.in_place(self.world.spec.shelter, self.body.xy):
+        if self.world.restock(b.robot_id, self.body.xy).ok:
             b.resources_left = b.resources_max
             b.rounds += 1
-            self.body.busy(self.world.spec.drop_off_time_s)
+            self.body.busy(self.constants.drop_off_time_s)
 
     def start_charging(self) -> bool:
         if self.body.mode == BodyMode.CHARGING:
             return True
-        if self.world.may_recharge(self.body.xy).ok:
-            self.body.charge(self.world.spec.recharge_time_s)
+        if self.world.may_recharge(self.beliefs.robot_id, self.body.xy).ok:
+            self.body.charge(self.constants.recharge_time_s)
             return True
         return False

@@ -20,25 +20,13 @@ again; served, never). No victim is awarded to two robots. A carrier that knows 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
+from hrt import keys
 from hrt.bus import Bus
+from hrt.messages import Awards, Bid, ConflictGroup, Conflicts, Release
 
-
-@dataclass(frozen=True, slots=True)
-class ConflictGroup:
-    """Robots heading into each other, with what the right-of-way rule needs to know about each."""
-
-    members: tuple[str, ...]
-    energy: tuple[float, ...]  # energy fraction of each member, same order
-    xy: tuple[tuple[float, float], ...]
-    heading: tuple[tuple[float, float], ...]  # unit vectors, (0, 0) when not moving
-    first: str = ""  # who goes first by :func:`right_of_way`, filled in by the monitor (members can check it)
-
-    def goes_first(self) -> str:
-        return self.first or right_of_way(self.members, self.energy)
+__all__ = ["Awards", "Bid", "CollisionMonitor", "ConflictGroup", "Release", "TaskMarket", "right_of_way"]
 
 
 def right_of_way(members: tuple[str, ...] | list[str], energy: tuple[float, ...] | list[float]) -> str:
@@ -48,7 +36,7 @@ def right_of_way(members: tuple[str, ...] | list[str], energy: tuple[float, ...]
     return min(zip(energy, members))[1]
 
 
-CONFLICTS_KEY = "team/conflicts"
+CONFLICTS_KEY = keys.CONFLICTS
 
 
 class CollisionMonitor:
@@ -114,35 +102,7 @@ class CollisionMonitor:
 
     def announce(self, groups: list[ConflictGroup]) -> None:
         if groups:
-            self.bus.publish(CONFLICTS_KEY, groups)
-
-
-@dataclass(frozen=True, slots=True)
-class Bid:
-    robot_id: str
-    task: str  # "carry" or "supply"
-    victims: tuple[int, ...]  # best first
-    cost_s: tuple[float, ...]  # expected time to serve each victim (lower is a higher expected utility)
-    # per victim: the rest of the round the bidder plans around it (reserved for it if it wins that victim)
-    round_plans: tuple[tuple[int, ...], ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
-class Release:
-    robot_id: str
-    task: str
-    victim: int
-    done: bool = False  # served: the victim stays owned, so nobody is sent after it again
-    round_over: bool = False  # its round is over (delivered, or gone to recharge): its reservations end
-
-
-@dataclass(frozen=True, slots=True)
-class Awards:
-    """One round of the auction: what each bidder won (None: nothing), and every victim now owned, by task."""
-
-    won: dict[str, int | None]
-    owned: dict[str, np.ndarray]  # task -> bool mask over victims (shared, read-only), reservations included
-    reserved: dict[str, tuple[int, ...]] = field(default_factory=dict)  # robot -> the victims of its round plan still reserved for it
+            self.bus.publish(CONFLICTS_KEY, Conflicts(tuple(groups)))
 
 
 class TaskMarket:
@@ -157,8 +117,8 @@ class TaskMarket:
         self.reserved: dict[tuple[str, int], str] = {}  # victims of a planned round -> the planner
         self._owned = {task: np.zeros(victim_count, dtype=bool) for task in ("carry", "supply")}
         self.awarded_total = 0
-        bus.subscribe(f"team/{team}/bid", self._on_bid)
-        bus.subscribe(f"team/{team}/release", self._on_release)
+        bus.subscribe(keys.team_bid(team), self._on_bid)
+        bus.subscribe(keys.team_release(team), self._on_release)
 
     def _on_bid(self, key: str, bid: Bid) -> None:
         self._bids.append(bid)
@@ -211,10 +171,10 @@ class TaskMarket:
             self._owned[task][victim] = True
             won[robot] = victim
             self.awarded_total += 1
-        owned = {task: mask.copy() for task, mask in self._owned.items()}
+        owned = {task: tuple(np.flatnonzero(mask).tolist()) for task, mask in self._owned.items()}
         reserved: dict[str, list[int]] = {}
         for (_, victim), planner in self.reserved.items():
             reserved.setdefault(planner, []).append(victim)
         awards = Awards(won=won, owned=owned, reserved={r: tuple(v) for r, v in reserved.items()})
-        self.bus.publish(f"team/{self.team}/awards", awards)
+        self.bus.publish(keys.team_awards(self.team), awards)
         return awards

@@ -13,41 +13,52 @@ import math
 
 import numpy as np
 
+from hrt import keys
 from hrt.beliefs import RobotBeliefs
-from hrt.brain import RobotBrain
+from hrt.brain import RobotBrain, Sensed, SeenAll
 from hrt.bus import InMemoryBus
 from hrt.capabilities import RobotKind
 from hrt.clock import LockstepClock
 from hrt.kinematics import CHARGING, MOVING, KinematicFleet, close_pairs, min_separation_m
 from hrt.metrics import TrialResult
+from hrt.messages import Awards, Conflicts, TeamAssignment, VictimReport
 from hrt.needs import NeedThresholds
-from hrt.negotiation import CONFLICTS_KEY, CollisionMonitor, TaskMarket
+from hrt.negotiation import CollisionMonitor, TaskMarket
 from hrt.scenario import Scenario
+from hrt.team_formation import Candidate, form_teams
 from hrt.tree import build_needs_tree
 from hrt.world import World, berth_positions
+from hrt.world_port import InProcessWorld
 
 KIND_ORDER = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
 ID_PREFIX = {RobotKind.CARRIER: "c", RobotKind.SUPPLIER: "s", RobotKind.OBSERVER: "o"}
 
 
+def robot_roster(scenario: Scenario) -> list[tuple[str, RobotKind]]:
+    """Every robot of the scenario's team with its id (``c000``, ``s000``, ``o000``...), in kind order."""
+    roster = []
+    for kind in KIND_ORDER:
+        for k in range(scenario.team.get(kind, 0)):
+            roster.append((f"{ID_PREFIX[kind]}{k:03d}", kind))
+    return roster
+
+
 class Trial:
-    def __init__(self, scenario: Scenario, seed: int, trial: int = 0) -> None:
+    def __init__(self, scenario: Scenario, seed: int, trial: int = 0, bus: InMemoryBus | None = None) -> None:
         self.scenario = scenario
         self.seed = int(seed)
         self.trial = trial
         world_seed, fleet_seed = np.random.SeedSequence(self.seed).spawn(2)
         self.world = World.generate(scenario.world, np.random.default_rng(world_seed))
+        self.world_port = InProcessWorld(self.world)
         self.clock = LockstepClock()
-        self.bus = InMemoryBus()
+        self.bus = InMemoryBus() if bus is None else bus
         sim = scenario.simulation
         self.thresholds = NeedThresholds(safety_distance_m=sim.safety_distance_m)
 
-        ids: list[str] = []
-        kinds: list[RobotKind] = []
-        for kind in KIND_ORDER:
-            for k in range(scenario.team.get(kind, 0)):
-                ids.append(f"{ID_PREFIX[kind]}{k:03d}")
-                kinds.append(kind)
+        roster = robot_roster(scenario)
+        ids = [robot_id for robot_id, _ in roster]
+        kinds = [kind for _, kind in roster]
         n = len(ids)
         berths = berth_positions(scenario.world.shelter, n)
         chargers = berth_positions(scenario.world.charger, n)
@@ -68,20 +79,19 @@ class Trial:
             obstacle_energy=obstacles.tackle_energy_percent / 100.0,
         )
         # Teams: one cooperating team, or one team per kind when the kinds do not interact.
-        team_of = ["all" if scenario.cooperative else kind.value for kind in kinds]
-        team_sizes = {t: team_of.count(t) for t in set(team_of)}
-        self.markets = {t: TaskMarket(self.bus, t, len(self.world.status)) for t in sorted(team_sizes)}
+        self.assignment: TeamAssignment = form_teams(
+            [Candidate(robot_id, kind, spec.sensing_range_m, float(berths[i, 0]), float(berths[i, 1]))
+             for i, (robot_id, kind, spec) in enumerate(zip(ids, kinds, specs))],
+            scenario.cooperative, scenario.world.rescue_area)
+        teams = sorted({m.team for m in self.assignment.members})
+        self.markets = {t: TaskMarket(self.bus, t, len(self.world.status)) for t in teams}
         self.monitor = CollisionMonitor(self.bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
         self.brains: list[RobotBrain] = []
-        strips: dict[str, list[int]] = {}
-        for i in range(n):
-            strips.setdefault(team_of[i], []).append(i)
         for i, (robot_id, kind, spec) in enumerate(zip(ids, kinds, specs)):
-            team_members = strips[team_of[i]]
             beliefs = RobotBeliefs(
                 robot_id=robot_id,
                 kind=kind,
-                team=team_of[i],
+                team="",
                 capacity=spec.capacity,
                 resources_max=spec.resources,
                 speed_m_s=scenario.speed_m_s(kind),
@@ -96,13 +106,12 @@ class Trial:
                 beliefs,
                 self.fleet.body(i),
                 self.clock,
-                self.world,
+                self.world_port,
                 self.bus,
                 build_needs_tree(robot_id),
                 self.thresholds,
                 sim.safety_distance_m,
-                team_size=team_sizes[team_of[i]],
-                search_strip=(team_members.index(i), len(team_members)),
+                self.assignment,
             )
             self.brains.append(brain)
         self.by_id = {b.beliefs.robot_id: b for b in self.brains}
@@ -114,22 +123,23 @@ class Trial:
         self.team_rows = {t: np.array([self.fleet_index[b.beliefs.robot_id] for b in members])
                           for t, members in self.by_team.items()}
         self._reports: dict[str, list] = {}
-        self.bus.subscribe("team/*/victims/*", self._route_victims)
-        self.bus.subscribe("team/*/awards", self._route_awards)
-        self.bus.subscribe(CONFLICTS_KEY, self._route_conflicts)
+        self.bus.subscribe(keys.ALL_VICTIM_REPORTS, self._route_victims)
+        self.bus.subscribe(keys.ALL_AWARDS, self._route_awards)
+        self.bus.subscribe(keys.CONFLICTS, self._route_conflicts)
         self.sees_all = np.array([b.sees_whole_area for b in self.brains])
-        for members in self.by_team.values():
-            if any(b.sees_whole_area for b in members):
-                for b in members:
-                    b.teammate_sees_whole_area = True
+        self._needing: np.ndarray | None = None  # waiting victims that need a resource, as last handed out
         self.min_separation_m = math.inf
 
     # -- routing: one subscription per message family, dictionary lookups after that ----------------------
 
-    def _route_victims(self, key: str, ids: np.ndarray) -> None:
+    def _route_victims(self, key: str, report: VictimReport) -> None:
         _, team, _, sender = key.split("/")
         if sender in self.by_id:
-            self._reports.setdefault(team, []).append((self.by_id[sender], ids))
+            self._reports.setdefault(team, []).append((
+                self.by_id[sender],
+                (np.array(report.victim_ids, dtype=int), np.array(report.xy_m, dtype=float).reshape(-1, 2),
+                 np.array(report.needs_supply, dtype=bool)),
+            ))
 
     def _deliver_reports(self) -> None:
         """A sighting reaches the teammates within the sender's communication range.
@@ -143,20 +153,22 @@ class Trial:
             d = np.hypot(*(self.fleet.xy[index][:, None, :] - self.fleet.xy[senders][None, :, :]).transpose(2, 0, 1))
             in_range = d <= self.com_range_m[senders][None, :]
             in_range &= index[:, None] != senders[None, :]  # not to itself
-            everything = np.unique(np.concatenate([ids for _, ids in reports]))
+            everything = None
             for brain, row in zip(members, in_range):
                 if row.all() or (row.sum() == len(row) - 1 and self.fleet_index[brain.beliefs.robot_id] in senders):
+                    if everything is None:
+                        everything = _union([r for _, r in reports])
                     brain.inbox.reports.append(everything)
                 elif row.any():
-                    brain.inbox.reports.append(np.concatenate([reports[k][1] for k in np.flatnonzero(row)]))
+                    brain.inbox.reports.append(_union([reports[k][1] for k in np.flatnonzero(row)]))
         self._reports = {}
 
-    def _route_awards(self, key: str, awards) -> None:
+    def _route_awards(self, key: str, awards: Awards) -> None:
         for brain in self.by_team.get(key.split("/")[1], ()):
             brain.on_awards(awards)
 
-    def _route_conflicts(self, key: str, groups) -> None:
-        for group in groups:
+    def _route_conflicts(self, key: str, conflicts: Conflicts) -> None:
+        for group in conflicts.groups:
             for member in group.members:
                 brain = self.by_id.get(member)  # a member may be a robot of another process: not ours to tell
                 if brain is not None:
@@ -166,14 +178,18 @@ class Trial:
 
     def decide(self) -> None:
         fleet, world = self.fleet, self.world
+        needing = world.needs_supply & ~world.supplied
+        if self._needing is None or not np.array_equal(needing, self._needing):
+            self._needing = needing  # a new object only when a need changed: brains compare by identity first
+        needing = self._needing
         limited = np.flatnonzero(~self.sees_all)
         if len(limited):
             for i, (waiting, gone) in zip(limited, world.sense(fleet.xy[limited], self.sensing_range_m[limited])):
-                self.brains[i].inbox.sensed_waiting, self.brains[i].inbox.sensed_gone = waiting, gone
+                self.brains[i].inbox.sensed = Sensed(waiting, world.victims_xy[waiting], needing[waiting], gone)
         if self.sees_all.any():
-            mask = world.waiting_mask()
+            seen = SeenAll(world.waiting_mask(), world.victims_xy, needing)
             for i in np.flatnonzero(self.sees_all):
-                self.brains[i].inbox.seen_mask = mask
+                self.brains[i].inbox.seen_all = seen
         moving = (fleet.mode == MOVING) & (fleet.now_s >= fleet.busy_until_s)
         delta = fleet.goal - fleet.xy
         dist = np.hypot(delta[:, 0], delta[:, 1])
@@ -242,6 +258,15 @@ class Trial:
             min_separation_m=self.min_separation_m,
             duration_s=self.clock.now_s(),
         )
+
+
+def _union(reports: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Several victim reports as one: each victim once, with what the first report said of it."""
+    if len(reports) == 1:
+        return reports[0]
+    ids = np.concatenate([r[0] for r in reports])
+    unique, first = np.unique(ids, return_index=True)
+    return unique, np.concatenate([r[1] for r in reports])[first], np.concatenate([r[2] for r in reports])[first]
 
 
 def run_trial(scenario: Scenario, seed: int, trial: int = 0) -> TrialResult:

@@ -6,8 +6,9 @@ paper models them (Section IV-A: a robot meets them as a Poisson process, ``lamb
 encounter costing ``t_c`` seconds and ``e_c`` energy) and hazards (discs where moving costs more energy).
 
 Robots learn about victims only through :meth:`World.sense` (hidden until a sensing range covers them) and
-change the world only through the rules: :meth:`World.pick_up`, :meth:`World.supply`, :meth:`World.drop_off`
-and :meth:`World.may_recharge`. Every rule says yes or no with a reason and never trusts the caller about
+change the world only through the rules: :meth:`World.pick_up`, :meth:`World.supply`, :meth:`World.drop_off`,
+:meth:`World.restock` and :meth:`World.may_recharge` (a brain reaches them through the World port,
+:mod:`hrt.world_port`). Every rule says yes or no with a reason and never trusts the caller about
 where the robot is: positions come from the fleet. One seed makes one world, bit for bit.
 """
 
@@ -244,6 +245,12 @@ class World:
                 delivered += 1
         self.rescued += delivered
         return RuleResult(True, count=delivered)
+
+    def restock(self, robot_xy: np.ndarray) -> RuleResult:
+        """A supplier at the shelter takes a full load of resources again."""
+        if not self.in_place(self.spec.shelter, robot_xy):
+            return RuleResult(False, "not at the shelter")
+        return RuleResult(True)
 
     def may_recharge(self, robot_xy: np.ndarray) -> RuleResult:
         if not self.in_place(self.spec.charger, robot_xy):

@@ -33,7 +33,7 @@ def test_two_bidders_for_one_victim_the_cheaper_wins_the_other_gets_its_next_cho
     m.resolve()
     bus.pump()
     assert seen[-1].won == {"r1": 4, "r2": 3}
-    assert seen[-1].owned["carry"].nonzero()[0].tolist() == [3, 4]
+    assert seen[-1].owned["carry"] == (3, 4)
 
 
 def test_a_victim_stays_owned_until_released_and_is_never_awarded_again_once_served():
@@ -51,7 +51,7 @@ def test_a_victim_stays_owned_until_released_and_is_never_awarded_again_once_ser
     bus.publish("team/t/bid", Bid("r1", "carry", (3,), (0.1,)))
     bus.pump(); m.resolve(); bus.pump()
     assert seen[-1].won == {"r1": None}
-    assert seen[-1].owned["carry"][3]
+    assert 3 in seen[-1].owned["carry"]
 
 
 def test_a_release_from_a_robot_that_does_not_own_the_victim_changes_nothing():
@@ -169,7 +169,7 @@ def test_winning_the_first_victim_of_a_round_plan_reserves_the_rest_for_the_plan
     bus.pump(); m.resolve(); bus.pump()
     assert seen[-1].won == {"c": 1}
     assert seen[-1].reserved == {"c": (2, 3)}  # 6 was owned already: not the carrier's to reserve
-    assert seen[-1].owned["carry"].nonzero()[0].tolist() == [1, 2, 3, 6]
+    assert seen[-1].owned["carry"] == (1, 2, 3, 6)
     bus.publish("team/t/release", Release("c", "carry", 1, done=True))
     bus.publish("team/t/bid", Bid("o", "carry", (2, 3, 4), (0.1, 0.2, 0.3)))  # cheaper, but 2 and 3 are reserved
     bus.publish("team/t/bid", Bid("c", "carry", (3,), (1.0,)))

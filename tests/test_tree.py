@@ -5,6 +5,7 @@ import py_trees
 from sim_harness import advance, scenario, statuses
 
 from hrt.body import BodyMode
+from hrt.messages import Conflicts
 from hrt.negotiation import CONFLICTS_KEY, ConflictGroup
 from hrt.runner import Trial
 from hrt.tree import build_needs_tree, render_tree
@@ -86,7 +87,7 @@ def test_a_collision_conflict_preempts_moving_and_the_task_resumes_after_giving_
                           xy=((me[0], me[1] + 3.0), me), heading=((0.0, -1.0), (0.0, 1.0)))
     rows = []
     for _ in range(4):
-        trial.bus.publish(CONFLICTS_KEY, [other])  # the other robot keeps coming
+        trial.bus.publish(CONFLICTS_KEY, Conflicts((other,)))  # the other robot keeps coming
         trial.decide()
         rows.append(pick(statuses(trial), "Collision conflict?", "Give way", "Agreement & Execution"))
         if rows[-1][1] == "RUNNING":
@@ -113,7 +114,7 @@ def test_the_robot_with_less_energy_does_not_give_way():
     group = ConflictGroup(members=("zz", brain.beliefs.robot_id), energy=(1.0, 0.9),
                           xy=((me[0], me[1] + 3.0), me), heading=((0.0, -1.0), (0.0, 1.0)))
     trial.fleet.energy[0] = 0.9
-    trial.bus.publish(CONFLICTS_KEY, [group])
+    trial.bus.publish(CONFLICTS_KEY, Conflicts((group,)))
     trial.decide()
     assert pick(statuses(trial), "Collision conflict?", "Agreement & Execution") == ("FAILURE", "RUNNING")
 

@@ -77,14 +77,17 @@ class Search(BrainBehaviour):
         super().__init__(name)
         self.waypoints: list[np.ndarray] = []
         self.next = 0
+        self._strip: tuple[int, int] | None = None  # the strip the waypoints were laid for
 
-    def setup(self, **kwargs) -> None:
-        super().setup(**kwargs)
-        self.waypoints = self._lanes()
-        self.next = 0
+    def _lanes_for_strip(self) -> None:
+        """Lay the lanes of the robot's strip (again, if a new team assignment gave it another strip)."""
+        if self._strip != self.brain.search_strip:
+            self._strip = self.brain.search_strip
+            self.waypoints = self._lanes()
+            self.next = 0
 
     def _lanes(self) -> list[np.ndarray]:
-        area = self.brain.world.spec.rescue_area
+        area = self.brain.constants.rescue_area
         k, n = self.brain.search_strip
         width = (area.x_max_m - area.x_min_m) / max(1, n)
         x0, x1 = area.x_min_m + k * width, area.x_min_m + (k + 1) * width
@@ -98,6 +101,7 @@ class Search(BrainBehaviour):
         return points
 
     def initialise(self) -> None:
+        self._lanes_for_strip()
         if self.brain.map_known:
             self.brain.goto(self.beliefs.berth_xy, self)
         else:
@@ -109,6 +113,7 @@ class Search(BrainBehaviour):
             if not brain.arrived(b.berth_xy):
                 brain.goto_if_stalled(b.berth_xy, self)
             return Status.RUNNING
+        self._lanes_for_strip()
         target = self.waypoints[self.next]
         if brain.arrived(target, tolerance_m=0.5):
             self.next = (self.next + 1) % len(self.waypoints)

@@ -82,7 +82,7 @@ class AgreementExecution(BrainBehaviour):
             brain.release_award()
             return Status.FAILURE
         target = brain.victim_xy(victim)
-        if brain.arrived(target, tolerance_m=brain.world.spec.reach_m * 0.999):
+        if brain.arrived(target, tolerance_m=brain.constants.reach_m * 0.999):
             if brain.serve(victim):
                 self.handled = True
                 return Status.RUNNING

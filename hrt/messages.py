@@ -1,0 +1,290 @@
+"""Every message that crosses a bus, as msgspec Structs: units in field names, ids instead of numpy masks.
+
+Each type names its wire schema in ``SCHEMA`` (``hrt.<type>/<version>``); :data:`MESSAGE_TYPES` lists them
+all, so the envelope codec (:mod:`hrt.envelope`) can check every payload and ``hrt schema`` can print the JSON
+Schema of each. Positions are local ENU metres from the mission origin (x east, y north). Victims are named
+by their integer id (0 .. ``victim_count - 1``, handed out by the world).
+
+Keys for each message are built by :mod:`hrt.keys`.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import msgspec
+
+from hrt.world import Place, Rect
+
+# -- negotiation (team/**) ---------------------------------------------------------------------------------
+
+
+class ConflictGroup(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Robots heading into each other, with what the right-of-way rule needs to know about each."""
+
+    SCHEMA: ClassVar[str] = "hrt.conflict_group/1"
+    members: tuple[str, ...]
+    energy: tuple[float, ...]  # energy fraction of each member, same order
+    xy: tuple[tuple[float, float], ...]
+    heading: tuple[tuple[float, float], ...]  # unit vectors, (0, 0) when not moving
+    first: str = ""  # who goes first by :func:`hrt.negotiation.right_of_way`, filled in by the monitor
+
+    def goes_first(self) -> str:
+        if self.first:
+            return self.first
+        from hrt.negotiation import right_of_way
+
+        return right_of_way(self.members, self.energy)
+
+
+class Conflicts(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """One decision tick's conflict groups (``team/conflicts``)."""
+
+    SCHEMA: ClassVar[str] = "hrt.conflicts/1"
+    groups: tuple[ConflictGroup, ...]
+
+
+class VictimReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Victims a robot newly sensed (or whose need of a resource it saw change), for its teammates."""
+
+    SCHEMA: ClassVar[str] = "hrt.victim_report/1"
+    robot_id: str
+    victim_ids: tuple[int, ...]
+    xy_m: tuple[tuple[float, float], ...]  # same order as victim_ids
+    needs_supply: tuple[bool, ...]  # it needs a resource before it can be carried (now)
+
+
+class Bid(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.bid/1"
+    robot_id: str
+    task: Literal["carry", "supply"]
+    victims: tuple[int, ...]  # best first
+    cost_s: tuple[float, ...]  # expected time to serve each victim (lower is a higher expected utility)
+    # per victim: the rest of the round the bidder plans around it (reserved for it if it wins that victim)
+    round_plans: tuple[tuple[int, ...], ...] = ()
+
+
+class Release(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.release/1"
+    robot_id: str
+    task: Literal["carry", "supply"]
+    victim: int  # -1: none (only the round's reservations end)
+    done: bool = False  # served: the victim stays owned, so nobody is sent after it again
+    round_over: bool = False  # its round is over (delivered, or gone to recharge): its reservations end
+
+
+class Awards(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """One round of the auction: what each bidder won (None: nothing), and every victim now owned, by task."""
+
+    SCHEMA: ClassVar[str] = "hrt.awards/1"
+    won: dict[str, int | None]
+    owned: dict[str, tuple[int, ...]]  # task -> victims owned (awarded or reserved), ascending
+    reserved: dict[str, tuple[int, ...]] = {}  # robot -> the victims of its round plan still reserved for it
+
+
+class TeamMember(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    robot_id: str
+    kind: str
+    team: str
+    strip_index: int  # it sweeps strip ``strip_index`` of ``strip_count`` of the rescue area
+    strip_count: int
+    sees_whole_area: bool  # its sensing covers the whole rescue area from where it starts
+
+
+class TeamAssignment(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Who is in which team (``team/assignment``): produced by team formation, received by every brain."""
+
+    SCHEMA: ClassVar[str] = "hrt.team_assignment/1"
+    members: tuple[TeamMember, ...]
+    revision: int = 0
+
+    def member(self, robot_id: str) -> TeamMember | None:
+        for m in self.members:
+            if m.robot_id == robot_id:
+                return m
+        return None
+
+    def team_of(self, team: str) -> tuple[TeamMember, ...]:
+        return tuple(m for m in self.members if m.team == team)
+
+
+# -- the world service (world/**) ----------------------------------------------------------------------------
+
+
+class MissionConstants(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """What a robot is told once at the start: the places, reach and handling times, the victims' id range."""
+
+    SCHEMA: ClassVar[str] = "hrt.mission_constants/1"
+    area: Rect
+    rescue_area: Rect
+    shelter: Place
+    charger: Place
+    reach_m: float
+    pick_up_time_s: float
+    drop_off_time_s: float
+    supply_time_s: float
+    recharge_time_s: float
+    victim_count: int
+
+
+class ConstantsRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.constants_request/1"
+    robot_id: str
+
+
+class SenseRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.sense_request/1"
+    robot_id: str
+    x_m: float
+    y_m: float
+    range_m: float
+
+
+class Sighting(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """What a robot's sensors see now: the waiting victims in range, and those in range that are gone."""
+
+    SCHEMA: ClassVar[str] = "hrt.sighting/1"
+    waiting_ids: tuple[int, ...]
+    waiting_xy_m: tuple[tuple[float, float], ...]
+    needs_supply: tuple[bool, ...]
+    gone_ids: tuple[int, ...]
+
+
+Rule = Literal["pick_up", "supply", "drop_off", "restock", "recharge"]
+
+
+class RuleRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A robot asks the world to apply a rule where its body is."""
+
+    SCHEMA: ClassVar[str] = "hrt.rule_request/1"
+    robot_id: str
+    rule: Rule
+    x_m: float
+    y_m: float
+    victims: tuple[int, ...] = ()
+    load: int = 0
+    capacity: int = 0
+    resources_left: int = 0
+
+
+class RuleReply(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.rule_reply/1"
+    ok: bool
+    reason: str = ""
+    count: int = 0  # victims delivered by a drop-off
+
+
+class Score(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.score/1"
+    rescued: int
+    victims: int
+    victims_found: int
+    supplies: int
+    recharges: int
+    rescued_by: dict[str, int] = {}
+
+
+class MissionEvent(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """One line of the mission log (``log``)."""
+
+    SCHEMA: ClassVar[str] = "hrt.mission_event/1"
+    event: str
+    stamp_s: float
+    robot_id: str = ""
+    victims: tuple[int, ...] = ()
+    detail: str = ""
+    count: int = 0
+
+
+class Tick(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Lockstep over the bus: every node advances to ``now_s`` and decides if ``decide`` (then reports done)."""
+
+    SCHEMA: ClassVar[str] = "hrt.tick/1"
+    step: int
+    now_s: float
+    decide: bool
+
+
+class TickDone(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.tick_done/1"
+    node_id: str
+    step: int
+
+
+# -- robots (robot/**) ---------------------------------------------------------------------------------------
+
+Verb = Literal["pause", "resume", "abort", "goto", "return", "estop", "release"]
+VERBS: tuple[str, ...] = ("pause", "resume", "abort", "goto", "return", "estop", "release")
+
+
+class Command(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """An operator command on ``robot/<target>/cmd``: target is a robot id, a kind, or ``all``."""
+
+    SCHEMA: ClassVar[str] = "hrt.command/1"
+    command_id: str
+    verb: Verb
+    target: str
+    operator: str = ""
+    x_m: float | None = None  # goto
+    y_m: float | None = None
+    place: Literal["shelter", "charger"] = "shelter"  # return
+
+
+AckStatus = Literal["accepted", "rejected", "done"]
+
+
+class Ack(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.ack/1"
+    command_id: str
+    robot_id: str
+    verb: str
+    status: AckStatus
+    reason: str = ""
+    operator: str = ""
+    stamp_s: float = 0.0
+
+
+class RobotState(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """What a robot publishes at a fixed rate on ``robot/<id>/state``."""
+
+    SCHEMA: ClassVar[str] = "hrt.robot_state/1"
+    robot_id: str
+    kind: str
+    team: str
+    stamp_s: float
+    x_m: float
+    y_m: float
+    z_m: float
+    vx_m_s: float
+    vy_m_s: float
+    energy_fraction: float
+    body_mode: str  # hrt.body.BodyMode
+    operator_mode: str  # "" (none), paused, goto, return, estop
+    need: str  # the branch of the needs tree that runs: operator, safety, basic, capability ...
+    task: str  # what it is doing, in a few words
+    load: int
+    award: int | None
+    rounds: int
+    needs: dict[str, float] = {}
+
+
+class TreeSnapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The robot's behaviour tree after a tick, published when the running branch changes."""
+
+    SCHEMA: ClassVar[str] = "hrt.tree_snapshot/1"
+    robot_id: str
+    stamp_s: float
+    tip: str  # the deepest running behaviour
+    active_path: tuple[str, ...]  # root .. tip
+    drawing: str  # py_trees' unicode drawing with statuses
+
+
+MESSAGE_TYPES: tuple[type[msgspec.Struct], ...] = (
+    ConflictGroup, Conflicts, VictimReport, Bid, Release, Awards, TeamAssignment, MissionConstants,
+    ConstantsRequest, SenseRequest, Sighting, RuleRequest, RuleReply, Score, MissionEvent, Tick, TickDone,
+    Command, Ack, RobotState, TreeSnapshot,
+)
+
+
+def by_schema_name() -> dict[str, type[msgspec.Struct]]:
+    return {t.SCHEMA: t for t in MESSAGE_TYPES}
