@@ -58,7 +58,11 @@ class Body(Protocol):
         ...
 
     def stop(self) -> None:
-        """Latched emergency stop; nothing but an explicit command resumes the body."""
+        """Latched emergency stop; nothing but :meth:`release` resumes the body."""
+        ...
+
+    def release(self) -> None:
+        """End a latched stop: the body holds where it is and takes commands again."""
         ...
 
     @property

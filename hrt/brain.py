@@ -22,8 +22,9 @@ from hrt.body import Body, BodyMode
 from hrt.bus import Bus
 from hrt.clock import Clock
 from hrt import keys
-from hrt.messages import Awards, Bid, ConflictGroup, Release, TeamAssignment, VictimReport
+from hrt.messages import Awards, Bid, Command, ConflictGroup, Release, TeamAssignment, VictimReport
 from hrt.needs import Beliefs, NeedThresholds
+from hrt.operator import OperatorOrders, targets
 from hrt.world_port import WorldPort
 
 CLUSTER_RADIUS_M = 5.0  # victims this close to one another count as one spot for a round of a carrier
@@ -123,6 +124,9 @@ class RobotBrain:
         self.team_size = 1
         self.search_strip = (0, 1)  # (k, n): it sweeps strip k of n of the rescue area
         self.inbox = Inbox()
+        self.orders = OperatorOrders(beliefs.robot_id)
+        # how close counts as "there" for this body: exact for a kinematic model, a hover's wander for a UAV
+        self.arrival_tolerance_m = float(getattr(body, "arrival_tolerance_m", 0.0))
         self.goal_xy = beliefs.berth_xy.copy()
         self.goal_owner: object = None
         self._open_ids = _NO_IDS  # the victims it could take, last time it looked (for planning a round)
@@ -171,6 +175,33 @@ class RobotBrain:
         self.team_size = len(mates)
         self.search_strip = (me.strip_index, me.strip_count)
         self.teammate_sees_whole_area = any(m.sees_whole_area for m in mates)
+
+    def on_command(self, command: Command) -> bool:
+        """An operator command: accepted or rejected at once (acks in ``orders.outbox``); the ones that act on
+        receipt act here (estop latches the body now, release lets it go, abort gives the task back), the
+        others are carried out by the tree's Operator branch. True when accepted."""
+        b = self.beliefs
+        if not targets(command, b.robot_id, b.kind.value):
+            self.orders.ack(command, "rejected", f"target {command.target!r} is not {b.robot_id}", self.clock.now_s())
+            return False
+        if not self.orders.take(command, self.constants, self.clock.now_s()):
+            return False
+        if command.verb == "estop":
+            self.body.stop()
+            self.goal_owner = None
+        elif command.verb == "release":
+            self.body.release()
+        elif command.verb == "abort":
+            self.release_award()
+            self.end_round()
+        return True
+
+    def active_need(self) -> str:
+        """The branch of the needs selector that ran last tick (``operator``, ``safety``, ``basic needs``,
+        ``capability``), or ``""`` before the first tick."""
+        needs = self.tree.children[1] if len(self.tree.children) > 1 else None
+        child = getattr(needs, "current_child", None)
+        return child.name.lower() if child is not None else ""
 
     def on_awards(self, awards: Awards) -> None:
         b = self.beliefs
@@ -369,7 +400,7 @@ class RobotBrain:
             self.goto(xy, owner)
 
     def arrived(self, xy: np.ndarray, tolerance_m: float = 0.01) -> bool:
-        return float(np.hypot(*(self.body.xy - xy))) <= tolerance_m
+        return float(np.hypot(*(self.body.xy - xy))) <= max(tolerance_m, self.arrival_tolerance_m)
 
     def handling(self) -> bool:
         return self.body.is_busy()

@@ -302,6 +302,9 @@ class FleetBody:
     def stop(self) -> None:
         self.fleet.stop(self.index)
 
+    def release(self) -> None:
+        self.fleet.release(self.index)
+
     # Cheap accessors the brain uses every tick (a BodyState per tick per robot would cost more than the tree).
     @property
     def xy(self) -> np.ndarray:

@@ -117,6 +117,7 @@ class TaskMarket:
         self.reserved: dict[tuple[str, int], str] = {}  # victims of a planned round -> the planner
         self._owned = {task: np.zeros(victim_count, dtype=bool) for task in ("carry", "supply")}
         self.awarded_total = 0
+        self._freed = False  # a release freed a victim since the last published result
         bus.subscribe(keys.team_bid(team), self._on_bid)
         bus.subscribe(keys.team_release(team), self._on_release)
 
@@ -130,6 +131,7 @@ class TaskMarket:
                 self.done.add((release.task, release.victim))
             else:
                 self._owned[release.task][release.victim] = False
+                self._freed = True
         if release.round_over:
             self._drop_reservations(release.robot_id)
 
@@ -139,16 +141,20 @@ class TaskMarket:
                 del self.reserved[(task, victim)]
                 if (task, victim) not in self.owner and (task, victim) not in self.done:
                     self._owned[task][victim] = False
+                    self._freed = True
 
     def _free_for(self, robot: str, task: str, victim: int) -> bool:
         key = (task, victim)
         return key not in self.owner and key not in self.done and self.reserved.get(key, robot) == robot
 
     def resolve(self) -> Awards | None:
-        """Award this round's bids and publish the result; None when nobody bid."""
-        if not self._bids:
+        """Award this round's bids and publish the result. With no bid, the result is published only if a
+        release freed a victim since the last one (so that teammates who hold back from it learn it is free
+        again); else None."""
+        if not self._bids and not self._freed:
             return None
         bids, self._bids = self._bids, []
+        self._freed = False
         holders = {robot for (_, _), robot in self.owner.items()}
         offers = sorted(
             (cost, bid.robot_id, victim, bid.task, plan)

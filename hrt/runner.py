@@ -21,7 +21,7 @@ from hrt.capabilities import RobotKind
 from hrt.clock import LockstepClock
 from hrt.kinematics import CHARGING, MOVING, KinematicFleet, close_pairs, min_separation_m
 from hrt.metrics import TrialResult
-from hrt.messages import Awards, Conflicts, TeamAssignment, VictimReport
+from hrt.messages import Ack, Awards, Command, Conflicts, TeamAssignment, VictimReport
 from hrt.needs import NeedThresholds
 from hrt.negotiation import CollisionMonitor, TaskMarket
 from hrt.scenario import Scenario
@@ -29,19 +29,6 @@ from hrt.team_formation import Candidate, form_teams
 from hrt.tree import build_needs_tree
 from hrt.world import World, berth_positions
 from hrt.world_port import InProcessWorld
-
-KIND_ORDER = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
-ID_PREFIX = {RobotKind.CARRIER: "c", RobotKind.SUPPLIER: "s", RobotKind.OBSERVER: "o"}
-
-
-def robot_roster(scenario: Scenario) -> list[tuple[str, RobotKind]]:
-    """Every robot of the scenario's team with its id (``c000``, ``s000``, ``o000``...), in kind order."""
-    roster = []
-    for kind in KIND_ORDER:
-        for k in range(scenario.team.get(kind, 0)):
-            roster.append((f"{ID_PREFIX[kind]}{k:03d}", kind))
-    return roster
-
 
 class Trial:
     def __init__(self, scenario: Scenario, seed: int, trial: int = 0, bus: InMemoryBus | None = None) -> None:
@@ -56,7 +43,7 @@ class Trial:
         sim = scenario.simulation
         self.thresholds = NeedThresholds(safety_distance_m=sim.safety_distance_m)
 
-        roster = robot_roster(scenario)
+        roster = scenario.roster()
         ids = [robot_id for robot_id, _ in roster]
         kinds = [kind for _, kind in roster]
         n = len(ids)
@@ -126,6 +113,10 @@ class Trial:
         self.bus.subscribe(keys.ALL_VICTIM_REPORTS, self._route_victims)
         self.bus.subscribe(keys.ALL_AWARDS, self._route_awards)
         self.bus.subscribe(keys.CONFLICTS, self._route_conflicts)
+        self.bus.subscribe(keys.ALL_COMMANDS, self._route_command)
+        self.acks: list[Ack] = []  # every ack the robots sent, in order
+        self.bus.subscribe(keys.ALL_ACKS, lambda key, ack: self.acks.append(ack))
+        self._script = list(scenario.commands)  # scripted operator commands not yet sent
         self.sees_all = np.array([b.sees_whole_area for b in self.brains])
         self._needing: np.ndarray | None = None  # waiting victims that need a resource, as last handed out
         self.min_separation_m = math.inf
@@ -174,6 +165,29 @@ class Trial:
                 if brain is not None:
                     brain.inbox.conflict = group
 
+    def _route_command(self, key: str, command: Command) -> None:
+        if key.split("/")[1] != command.target:
+            return  # a command must be sent on its target's key
+        for brain in self.brains:
+            b = brain.beliefs
+            if command.target in (b.robot_id, b.kind.value, "all"):
+                brain.on_command(command)
+
+    def _send_script(self) -> None:
+        now = self.clock.now_s()
+        while self._script and self._script[0].at_s <= now + 1e-9:
+            k = len(self.scenario.commands) - len(self._script)
+            c = self._script.pop(0)
+            self.bus.publish(keys.robot_cmd(c.target), Command(
+                command_id=f"script-{k}", verb=c.verb, target=c.target, operator=c.operator,
+                x_m=c.x_m, y_m=c.y_m, place=c.place))
+
+    def _publish_acks(self) -> None:
+        for brain in self.brains:
+            if brain.orders.outbox:
+                for ack in brain.orders.drain():
+                    self.bus.publish(keys.robot_ack(ack.robot_id), ack)
+
     # -- stepping ------------------------------------------------------------------------------------------
 
     def decide(self) -> None:
@@ -198,13 +212,17 @@ class Trial:
         groups = self.monitor.detect([fleet.robot_ids[i] for i in movers], fleet.xy[movers], heading,
                                      fleet.speed[movers], fleet.energy[movers])
         self.monitor.announce(groups)
+        if self._script:
+            self._send_script()
         self.bus.pump()
         # A charging robot has nothing to decide until its battery is full (its tree would only return
         # RUNNING from Recharge), so the runner does not tick it meanwhile: same behaviour, fewer ticks.
+        # One under an operator's order is ticked, so that its order is carried out and acknowledged.
         charging = (fleet.mode == CHARGING).tolist()
         for brain, skip in zip(self.brains, charging):
-            if not skip:
+            if not skip or brain.orders.mode:
                 brain.tick()
+        self._publish_acks()
         self.bus.pump()
         self._deliver_reports()
         for market in self.markets.values():

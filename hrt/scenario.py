@@ -18,6 +18,21 @@ To change one parameter, lay changes over a named set::
     [robots.carrier]
     speed_m_s = 0.8          # a slower carrier; everything else as in robots/paper.toml
 
+A scenario may script operator commands at given mission times (the same commands a console or any tool
+sends a live mission; see :mod:`hrt.operator`)::
+
+    [[commands]]
+    at_s = 30.0
+    verb = "pause"           # pause, resume, abort, goto, return, estop, release
+    target = "c000"          # a robot id (c000, s000, o000 ... in kind order), a kind, or "all"
+
+    [[commands]]
+    at_s = 45.0
+    verb = "goto"
+    target = "carrier"
+    x_m = 5.0
+    y_m = 20.0
+
 The paper's four scenarios share one map and one set of robot parameters; only the team and the
 cooperation flag change. Every mistake in a file is a :class:`hrt.errors.UserInputError` naming the file and
 the field.
@@ -29,7 +44,7 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import msgspec
 import numpy as np
@@ -37,12 +52,15 @@ import numpy as np
 from hrt.capabilities import RobotKind
 from hrt.errors import UserInputError
 from hrt.kinematics import KindSpec
+from hrt.messages import Verb
 from hrt.world import WorldSpec, berth_positions
 
 Positive = Annotated[float, msgspec.Meta(gt=0)]
 NonNegative = Annotated[float, msgspec.Meta(ge=0)]
 
 PAPER_SCENARIOS = ("6C", "6O", "3C3O-NC", "3C3O-C")
+KIND_ORDER = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
+ID_PREFIX = {RobotKind.CARRIER: "c", RobotKind.SUPPLIER: "s", RobotKind.OBSERVER: "o"}
 
 
 class SimulationSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -68,6 +86,18 @@ class RobotsFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         return getattr(self, kind.value, None)
 
 
+class ScriptedCommand(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """An operator command the scenario sends at mission time ``at_s``."""
+
+    at_s: NonNegative
+    verb: Verb
+    target: str
+    x_m: float | None = None
+    y_m: float | None = None
+    place: Literal["shelter", "charger"] = "shelter"
+    operator: str = "script"
+
+
 class ScenarioFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     name: str
     team: dict[str, int]
@@ -75,6 +105,7 @@ class ScenarioFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     robots: str | dict[str, Any] = "paper"
     cooperative: bool = False
     description: str = ""
+    commands: tuple[ScriptedCommand, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -88,6 +119,11 @@ class Scenario:
     robots: RobotsFile
     team: dict[RobotKind, int]
     cooperative: bool
+    commands: tuple[ScriptedCommand, ...] = ()
+
+    def roster(self) -> list[tuple[str, RobotKind]]:
+        """Every robot of the team with its id (``c000``, ``s000``, ``o000``...), in kind order."""
+        return [(f"{ID_PREFIX[kind]}{k:03d}", kind) for kind in KIND_ORDER for k in range(self.team.get(kind, 0))]
 
     @property
     def team_size(self) -> int:
@@ -200,9 +236,17 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
         robots=robots,
         team=team,
         cooperative=data.cooperative,
+        commands=tuple(sorted(data.commands, key=lambda c: c.at_s)),
     )
     if scenario.team_size == 0:
         raise UserInputError(f"{where}: team: no robots")
+    names = {robot_id for robot_id, _ in scenario.roster()} | {k.value for k in KIND_ORDER} | {"all"}
+    for k, command in enumerate(data.commands):
+        if command.target not in names:
+            raise UserInputError(f"{where}: commands[{k}]: unknown target {command.target!r} "
+                                 f"(a robot id of this team such as {scenario.roster()[0][0]!r}, a kind, or 'all')")
+        if command.verb == "goto" and (command.x_m is None or command.y_m is None):
+            raise UserInputError(f"{where}: commands[{k}]: goto needs x_m and y_m")
     for place_name in ("shelter", "charger"):
         place = getattr(scenario.world, place_name)
         berths = place.berths_per_row * place.rows

@@ -5,6 +5,8 @@
     Robot (sequence)
       Perception                                      Pe
       Needs (selector: the first unmet need, most urgent first, wins the tick)
+        Operator (sequence)                           Op
+          Operator order?      -> Obey operator
         Safety (sequence)                             Sa
           Collision conflict?  -> Give way
         Basic needs (sequence)                        BN
@@ -13,6 +15,9 @@
           Deliver (sequence): Load ready? -> Deliver
           Teaming (sequence): Utility -> Plan -> Negotiation -> Agreement & Execution    U Pl Ne A&E
           Search
+
+The Operator branch is not in Fig. 2: it is the paper's Section VI (people interrupt and re-task robots)
+put above every need of the robot's own (:mod:`hrt.behaviours.operator`).
 
 Every composite is memory-less, so the conditions of the more urgent needs are checked on every tick and a
 need that becomes unmet (a conflict, a low battery) preempts the branch that was running: py_trees calls
@@ -25,6 +30,7 @@ import py_trees
 
 from hrt.behaviours.basic import EnergyLow, Recharge
 from hrt.behaviours.capability import Deliver, LoadReady, Search
+from hrt.behaviours.operator import ObeyOperator, OperatorOrder
 from hrt.behaviours.perception import Perception
 from hrt.behaviours.safety import CollisionConflict, GiveWay
 from hrt.behaviours.teaming import AgreementExecution, Negotiation, Plan, Utility
@@ -33,6 +39,7 @@ from hrt.behaviours.teaming import AgreementExecution, Negotiation, Plan, Utilit
 def build_needs_tree(name: str = "Robot") -> py_trees.behaviour.Behaviour:
     """A fresh tree (not yet set up: the brain calls ``setup(brain=...)`` on every node)."""
     Sequence, Selector = py_trees.composites.Sequence, py_trees.composites.Selector
+    operator = Sequence("Operator", memory=False, children=[OperatorOrder(), ObeyOperator()])
     safety = Sequence("Safety", memory=False, children=[CollisionConflict(), GiveWay()])
     basic = Sequence("Basic needs", memory=False, children=[EnergyLow(), Recharge()])
     deliver = Sequence("Deliver", memory=False, children=[LoadReady(), Deliver("Deliver to shelter")])
@@ -40,7 +47,7 @@ def build_needs_tree(name: str = "Robot") -> py_trees.behaviour.Behaviour:
         "Teaming", memory=False, children=[Utility(), Plan(), Negotiation(), AgreementExecution()]
     )
     capability = Selector("Capability", memory=False, children=[deliver, teaming, Search()])
-    needs = Selector("Needs", memory=False, children=[safety, basic, capability])
+    needs = Selector("Needs", memory=False, children=[operator, safety, basic, capability])
     return Sequence(name, memory=False, children=[Perception(), needs])
 
 

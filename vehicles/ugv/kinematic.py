@@ -37,7 +37,3 @@ class KinematicUGV(FleetBody):
         target_s = self.clock.now_s() if t_s is None else t_s
         while self.fleet.now_s + self.physics_dt_s <= target_s + 1e-9:
             self.fleet.step(self.physics_dt_s)
-
-    def release(self) -> None:
-        """The explicit command that ends a latched stop (it then holds)."""
-        self.fleet.release(0)
