@@ -1,0 +1,466 @@
+"""The Bus port over a real Zenoh session: JSON envelopes on ``hrt/<mission>/<key>``, delivered only by ``pump``.
+
+Threads. Zenoh calls its callbacks on its own threads; here every one of them only puts the raw item (key and
+bytes, a query, a reply) on one thread-safe inbox. :meth:`ZenohBus.pump` takes items off that inbox and decodes,
+validates, delivers and answers them in the caller's thread, so subscribers and services never run concurrently
+with the node's own code. The callbacks are registered with ``indirect=False`` (they run on Zenoh's thread
+instead of a Python thread Zenoh would start for each): that is what lets a process that forgets to close its
+session still exit (STACK.md measured the hang with the default callbacks). A ZenohBus is used from one thread.
+
+Validation. Every received payload goes through the :class:`~hrt.envelope.EnvelopeCodec`. One that fails is
+dropped, counted in :attr:`ZenohBus.dropped` (key -> reason kind -> count), and logged at most once per second
+per key with the key and the reason (on ``log_clock``, a ``WallClock(speed=1)`` unless given). Nothing a stranger
+sends makes :meth:`~ZenohBus.pump` raise; a subscriber callback that raises is a bug and propagates.
+
+Request/reply. :meth:`~ZenohBus.serve` declares a queryable; its handler runs in :meth:`~ZenohBus.pump`.
+A handler that raises answers with an error reply and is logged; the service carries on. :meth:`~ZenohBus.request`
+is a ``session.get`` carrying the request's envelope; it blocks at most ``timeout_s`` (real seconds), serving this
+bus's own queued requests meanwhile (so a process may ask its own service), and returns None when no valid reply
+came. Samples that arrive during a request wait, in order, for the next pump.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import queue
+import threading
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import zenoh
+
+from hrt.bus import Callback, Handler, check_concrete_key, check_timeout
+from hrt.clock import Clock, WallClock
+from hrt.envelope import Envelope, EnvelopeCodec, EnvelopeError
+
+DEFAULT_INBOX_LIMIT = 100_000
+LOG_INTERVAL_S = 1.0
+
+# Reasons counted besides the codec's own kinds (hrt.envelope: oversize, malformed JSON, ...).
+INBOX_FULL = "inbox full"
+NOT_A_PUT = "not a put"
+NO_PAYLOAD = "no payload"
+ERROR_REPLY = "error reply"
+NO_REPLY = "no reply"
+HANDLER_ERROR = "handler error"
+UNEXPECTED_TYPE = "unexpected type"
+
+# Inbox items are tuples whose first element says what they are.
+_SAMPLE, _QUERY, _REPLY, _DONE, _CALL = range(5)
+
+
+def _is_timeout(reply: zenoh.Reply) -> bool:
+    # Zenoh ends a query that nobody finished in time with an error reply whose payload is "Timeout".
+    error = reply.err
+    return error is not None and error.payload.to_bytes() == b"Timeout"
+
+
+def wire_prefix(mission: str) -> str:
+    """The key prefix of one mission on the wire: ``hrt/<mission>/``."""
+    if not mission or "/" in mission or "*" in mission or "$" in mission:
+        raise ValueError(f"a mission name must be one key chunk without wildcards, got {mission!r}")
+    return f"hrt/{mission}/"
+
+
+@dataclass
+class ZenohSubscription:
+    """What :meth:`ZenohBus.subscribe` returns; :meth:`close` undeclares the subscriber."""
+
+    key_expr: str
+    callback: Callback
+    with_envelope: bool
+    expect: tuple[type, ...] | None
+    _subscriber: Any = None
+    open: bool = True
+
+    def close(self) -> None:
+        if self.open:
+            self.open = False
+            self._subscriber.undeclare()
+
+
+@dataclass
+class ZenohService:
+    """What :meth:`ZenohBus.serve` returns; :meth:`close` undeclares the queryable."""
+
+    key_expr: str
+    handler: Handler
+    with_envelope: bool
+    _queryable: Any = None
+    open: bool = True
+
+    def close(self) -> None:
+        if self.open:
+            self.open = False
+            self._queryable.undeclare()
+
+
+class ZenohBus:
+    """The Bus port over ``session``: keys relative to ``hrt/<mission>/``, payloads in ``codec``'s envelopes.
+
+    ``sender`` is this node's id in every envelope it sends (``seq`` counts its messages); ``clock`` stamps them
+    with mission time. ``log_clock`` paces the drop reports (default: real time). The session stays the
+    caller's unless the bus was made by :meth:`open`; :meth:`close` (or leaving ``with``) undeclares everything.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        mission: str,
+        codec: EnvelopeCodec,
+        sender: str,
+        clock: Clock,
+        log: logging.Logger | None = None,
+        log_clock: Clock | None = None,
+        inbox_limit: int = DEFAULT_INBOX_LIMIT,
+    ) -> None:
+        if not sender:
+            raise ValueError("a bus needs a sender id")
+        self.session = session
+        self.mission = mission
+        self.prefix = wire_prefix(mission)
+        self.codec = codec
+        self.sender = sender
+        self.clock = clock
+        self.log = log or logging.getLogger("hrt.bus")
+        self.log_clock = log_clock or WallClock(speed=1.0)
+        self.dropped: dict[str, dict[str, int]] = {}
+        self.published = 0
+        self.delivered = 0
+        self._seq = 0
+        self._inbox: queue.Queue[tuple] = queue.Queue(maxsize=inbox_limit)
+        self._deferred: deque[tuple] = deque()
+        self._overflow = 0
+        self._overflow_lock = threading.Lock()
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._subscriptions: list[ZenohSubscription] = []
+        self._services: list[ZenohService] = []
+        self._tokens = itertools.count()
+        self._last_report_s: dict[str, float] = {}
+        self._unreported: dict[str, int] = {}
+        self._owned_session = False
+        self.closed = False
+
+    @classmethod
+    def open(
+        cls, config: zenoh.Config, mission: str, codec: EnvelopeCodec, sender: str, clock: Clock, **kwargs: Any
+    ) -> "ZenohBus":
+        """Open a session from ``config`` (see ``comms.zenoh_config``) and a bus that closes it on close."""
+        from comms.zenoh_config import open_session
+
+        session = open_session(config)
+        try:
+            bus = cls(session, mission, codec, sender, clock, **kwargs)
+        except BaseException:
+            session.close()
+            raise
+        bus._owned_session = True
+        return bus
+
+    def __enter__(self) -> "ZenohBus":
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    # --- publish / subscribe ----------------------------------------------------------------------------------
+
+    def publish(self, key: str, payload: Any) -> None:
+        """Encode ``payload`` and put it on ``hrt/<mission>/<key>`` (the key's publisher is declared once)."""
+        self._check_open()
+        check_concrete_key(key)
+        data = self._encode(key, payload)
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            publisher = self.session.declare_publisher(self.prefix + key, encoding=zenoh.Encoding.APPLICATION_JSON)
+            self._publishers[key] = publisher
+        publisher.put(data)
+        self.published += 1
+
+    def subscribe(
+        self,
+        key_expr: str,
+        callback: Callback,
+        with_envelope: bool = False,
+        expect: type | tuple[type, ...] | None = None,
+    ) -> ZenohSubscription:
+        """Deliver messages on keys matching ``key_expr`` to ``callback(key, payload)`` at :meth:`pump`.
+
+        ``with_envelope=True``: ``callback(key, envelope)``, the :class:`~hrt.envelope.Envelope` with sender,
+        stamp and seq. ``expect``: the message type(s) this key carries; a valid envelope of another type is
+        dropped and counted as ``unexpected type``.
+        """
+        self._check_open()
+        expected = (expect,) if isinstance(expect, type) else (tuple(expect) if expect is not None else None)
+        subscription = ZenohSubscription(key_expr, callback, with_envelope, expected)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            # Zenoh's thread: copy out the key and the bytes, nothing else.
+            put = sample.kind == zenoh.SampleKind.PUT
+            self._enqueue((_SAMPLE, subscription, str(sample.key_expr), sample.payload.to_bytes() if put else None))
+
+        subscription._subscriber = self.session.declare_subscriber(
+            self.prefix + key_expr, zenoh.handlers.Callback(on_sample, indirect=False)
+        )
+        self._subscriptions.append(subscription)
+        return subscription
+
+    # --- request / reply --------------------------------------------------------------------------------------
+
+    def serve(self, key_expr: str, handler: Handler, with_envelope: bool = False) -> ZenohService:
+        """Answer requests on keys matching ``key_expr`` with ``handler(key, request) -> reply`` at :meth:`pump`.
+
+        ``with_envelope=True``: ``handler(key, envelope)``. A handler returning None sends no reply.
+        """
+        self._check_open()
+        service = ZenohService(key_expr, handler, with_envelope)
+
+        def on_query(query: zenoh.Query) -> None:
+            self._enqueue((_QUERY, service, query))
+
+        service._queryable = self.session.declare_queryable(
+            self.prefix + key_expr, zenoh.handlers.Callback(on_query, indirect=False)
+        )
+        self._services.append(service)
+        return service
+
+    def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
+        """The reply of the service on ``key`` to ``payload``, or None if no valid one came within ``timeout_s``."""
+        self._check_open()
+        check_concrete_key(key)
+        check_timeout(timeout_s)
+        data = self._encode(key, payload)
+        token = next(self._tokens)
+        self.session.get(
+            self.prefix + key,
+            zenoh.handlers.Callback(
+                lambda reply: self._enqueue((_REPLY, token, reply)),
+                lambda: self._enqueue((_DONE, token)),
+                indirect=False,
+            ),
+            payload=data,
+            encoding=zenoh.Encoding.APPLICATION_JSON,
+            timeout=timeout_s,
+        )
+        got_reply = False
+        while True:
+            try:
+                # Zenoh ends every query by its timeout (the _DONE item); the margin only guards against a lost one.
+                item = self._inbox.get(timeout=timeout_s + 1.0)
+            except queue.Empty:
+                break
+            kind = item[0]
+            if kind == _REPLY and item[1] == token:
+                if _is_timeout(item[2]):
+                    break
+                got_reply = True
+                answer = self._read_reply(key, item[2])
+                if answer is not None:
+                    return answer.data
+            elif kind == _DONE and item[1] == token:
+                break
+            elif kind == _QUERY:
+                self._answer(item[1], item[2])
+            elif kind in (_REPLY, _DONE):
+                pass  # late replies to an earlier request that gave up
+            else:
+                self._deferred.append(item)
+        if not got_reply:
+            self._count(key, NO_REPLY, "no reply within the timeout", log=False)
+        return None
+
+    # --- the node loop's side ---------------------------------------------------------------------------------
+
+    def pump(self, max_items: int | None = None, timeout_s: float = 0.0) -> int:
+        """Deliver and serve what is queued (at most ``max_items``); return how many items were handled.
+
+        With nothing queued, wait up to ``timeout_s`` real seconds for the first item. Without ``max_items``, at
+        most what was queued when pump started is handled, so a flood cannot keep the caller here.
+        """
+        self._fold_overflow()
+        if timeout_s > 0 and not self._deferred and self._inbox.empty():
+            try:
+                self._deferred.append(self._inbox.get(timeout=timeout_s))
+            except queue.Empty:
+                return 0
+        budget = len(self._deferred) + self._inbox.qsize() if max_items is None else max_items
+        handled = 0
+        for _ in range(budget):
+            item = self._deferred.popleft() if self._deferred else self._take_nowait()
+            if item is None:
+                break
+            if self._handle(item):
+                handled += 1
+        return handled
+
+    def pending(self) -> int:
+        """How many received items wait for the next pump (approximate while Zenoh keeps delivering)."""
+        return len(self._deferred) + self._inbox.qsize()
+
+    def wait(self, timeout_s: float) -> int:
+        """Block up to ``timeout_s`` for something to arrive, then deliver what is queued: ``pump(timeout_s=...)``."""
+        return self.pump(timeout_s=timeout_s)
+
+    def close(self) -> None:
+        """Undeclare every subscriber, queryable and publisher; end queued queries; close an owned session."""
+        if self.closed:
+            return
+        self.closed = True
+        for subscription in self._subscriptions:
+            subscription.close()
+        for service in self._services:
+            service.close()
+        for publisher in self._publishers.values():
+            publisher.undeclare()
+        self._publishers.clear()
+        while True:
+            item = self._deferred.popleft() if self._deferred else self._take_nowait()
+            if item is None:
+                break
+            if item[0] == _QUERY:
+                item[2].drop()  # the asker gets its answer (none) now, not at its timeout
+        if self._owned_session:
+            self.session.close()
+
+    # --- internals --------------------------------------------------------------------------------------------
+
+    def enqueue_call(self, function: Any, *args: Any) -> None:
+        """Thread-safe: run ``function(*args)`` at the next pump (how comms.presence delivers its events)."""
+        self._enqueue((_CALL, function, args))
+
+    def _enqueue(self, item: tuple) -> None:
+        try:
+            self._inbox.put_nowait(item)
+        except queue.Full:
+            if item[0] == _QUERY:
+                item[2].drop()
+            with self._overflow_lock:
+                self._overflow += 1
+
+    def _fold_overflow(self) -> None:
+        if self._overflow:
+            with self._overflow_lock:
+                lost, self._overflow = self._overflow, 0
+            self._count("*", INBOX_FULL, f"{lost} messages lost: the node does not pump fast enough", n=lost)
+
+    def _take_nowait(self) -> tuple | None:
+        try:
+            return self._inbox.get_nowait()
+        except queue.Empty:
+            return None
+
+    def _handle(self, item: tuple) -> bool:
+        kind = item[0]
+        if kind == _SAMPLE:
+            self._deliver(item[1], item[2], item[3])
+        elif kind == _QUERY:
+            self._answer(item[1], item[2])
+        elif kind == _CALL:
+            item[1](*item[2])
+        else:
+            return False  # a late reply or end of an abandoned request
+        return True
+
+    def _relative(self, wire_key: str) -> str:
+        return wire_key[len(self.prefix):] if wire_key.startswith(self.prefix) else wire_key
+
+    def _deliver(self, subscription: ZenohSubscription, wire_key: str, data: bytes | None) -> None:
+        if not subscription.open:
+            return
+        key = self._relative(wire_key)
+        if data is None:
+            self._count(key, NOT_A_PUT, "a delete sample (hrt never deletes)")
+            return
+        try:
+            envelope = self.codec.decode(data)
+        except EnvelopeError as exc:
+            self._count(key, exc.kind, exc.reason)
+            return
+        if subscription.expect is not None and not isinstance(envelope.data, subscription.expect):
+            expected = " or ".join(t.__name__ for t in subscription.expect)
+            self._count(key, UNEXPECTED_TYPE, f"{envelope.schema} where {expected} was expected")
+            return
+        self.delivered += 1
+        subscription.callback(key, envelope if subscription.with_envelope else envelope.data)
+
+    def _answer(self, service: ZenohService, query: zenoh.Query) -> None:
+        with query:  # dropping the query tells the asker that no more replies come
+            if not service.open:
+                return
+            key = self._relative(str(query.key_expr))
+            if query.payload is None:
+                self._count(key, NO_PAYLOAD, "a request without payload")
+                query.reply_err(f"bad request: no payload on {key}")
+                return
+            try:
+                request = self.codec.decode(query.payload.to_bytes())
+            except EnvelopeError as exc:
+                self._count(key, exc.kind, exc.reason)
+                query.reply_err(f"bad request: {exc.reason}")
+                return
+            try:
+                reply = service.handler(key, request if service.with_envelope else request.data)
+                if reply is None:
+                    return
+                data = self._encode(key, reply)
+            except Exception as exc:  # a broken handler must not take the service down
+                self._count(key, HANDLER_ERROR, f"the handler raised on a request from {request.sender}: {exc!r}",
+                            exc_info=True, what="service error", level=logging.ERROR)
+                query.reply_err(f"service error: {type(exc).__name__}: {exc}")
+                return
+            query.reply(query.key_expr, data, encoding=zenoh.Encoding.APPLICATION_JSON)
+
+    def _read_reply(self, key: str, reply: zenoh.Reply) -> Envelope | None:
+        sample = reply.ok
+        if sample is None:
+            error = reply.err
+            message = error.payload.to_string() if error is not None else "?"
+            self._count(key, ERROR_REPLY, f"the service answered with an error: {message}", what="request failed")
+            return None
+        try:
+            return self.codec.decode(sample.payload.to_bytes())
+        except EnvelopeError as exc:
+            self._count(key, exc.kind, f"bad reply: {exc.reason}", what="request failed")
+            return None
+
+    def _encode(self, key: str, payload: Any) -> bytes:
+        try:
+            data = self.codec.encode(payload, self.sender, self.clock.now_s(), self._seq)
+        except EnvelopeError as exc:
+            raise EnvelopeError(f"cannot send on {key!r}: {exc.reason}", exc.kind) from None
+        self._seq += 1
+        return data
+
+    def _count(
+        self,
+        key: str,
+        kind: str,
+        reason: str,
+        n: int = 1,
+        log: bool = True,
+        exc_info: bool = False,
+        what: str = "dropped a message",
+        level: int = logging.WARNING,
+    ) -> None:
+        per_key = self.dropped.setdefault(key, {})
+        per_key[kind] = per_key.get(kind, 0) + n
+        if not log:
+            return
+        now_s = self.log_clock.now_s()
+        last_s = self._last_report_s.get(key)
+        if last_s is not None and now_s - last_s < LOG_INTERVAL_S:
+            self._unreported[key] = self._unreported.get(key, 0) + n
+            return
+        self._last_report_s[key] = now_s
+        more = self._unreported.pop(key, 0)
+        suffix = f" ({more} more on this key since the last report)" if more else ""
+        self.log.log(level, "%s%s: %s: %s%s", self.prefix, key, what, reason, suffix, exc_info=exc_info)
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError("this bus is closed")
+
+
+__all__ = ["ZenohBus", "ZenohService", "ZenohSubscription", "wire_prefix"]
