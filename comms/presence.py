@@ -5,7 +5,9 @@ Zenoh withdraws it when the process dies: at once when the process is killed (it
 measured about 8 ms), and after the link lease when it hangs (1 s with ``comms.zenoh_config``'s settings).
 
 Watchers get ``callback(node_id, alive)`` for every token that appears or goes, starting with the ones already
-there (history). Like bus messages, events are only enqueued on Zenoh's thread and delivered by a pump in the
+there (history); :attr:`Presence.alive` is the set they describe. (Zenoh's one-shot liveliness query is not
+offered: from a client it came back empty in about 1 of 4 tries in the first moments after connecting, even once
+in a while later, where the watch's history missed nothing.) Like bus messages, events are only enqueued on Zenoh's thread and delivered by a pump in the
 caller's thread: by the given :class:`~comms.zenoh_bus.ZenohBus`'s :meth:`~comms.zenoh_bus.ZenohBus.pump` when
 there is one (so a node loop waits on one inbox), else by :meth:`Presence.pump`.
 """
@@ -94,14 +96,6 @@ class Presence:
         )
         self._watches.append(watch)
         return watch
-
-    def query(self, timeout_s: float = 0.5, node_expr: str = "*") -> set[str]:
-        """The ids whose tokens exist now, asked of the network (e.g. to refuse an id already in use)."""
-        found: set[str] = set()
-        for reply in self.session.liveliness().get(self.prefix + node_expr, timeout=timeout_s):
-            if reply.ok is not None:
-                found.add(str(reply.ok.key_expr)[len(self.prefix):])
-        return found
 
     def pump(self, max_items: int | None = None, timeout_s: float = 0.0) -> int:
         """Deliver queued events when this Presence has no bus (with one, the bus's pump does it)."""
