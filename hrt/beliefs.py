@@ -29,6 +29,7 @@ class RobotBeliefs:
     max_yield_ticks: int
     berth_xy: np.ndarray  # where it parks at the shelter
     charger_xy: np.ndarray  # its berth at the charging place
+    com_range_m: float = 0.0  # how far its reports reach
     now_s: float = 0.0
     xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
     energy_fraction: float = 1.0

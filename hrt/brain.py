@@ -286,6 +286,8 @@ class RobotBrain:
             victim_ids=tuple(ids.tolist()),
             xy_m=tuple(map(tuple, b.victim_xy[ids].tolist())),
             needs_supply=tuple(b.needs_supply[ids].tolist()),
+            sender_xy_m=(float(self.body.xy[0]), float(self.body.xy[1])),
+            com_range_m=b.com_range_m,
         ))
 
     def _plan_candidates(self) -> None:

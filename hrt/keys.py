@@ -21,6 +21,8 @@ key                             what                                        who 
 ``world/sense``                 what a robot's sensors see (query)          world service
 ``world/rule``                  pick up, supply, drop off, ... (query)      world service
 ``world/score``                 rescued so far, per robot                   world service
+``world/start``                 epoch and speed of mission time (and query) world service
+``world/end``                   the mission is over, final score            world service
 ``world/clock/tick``            lockstep: advance to a step                 world service
 ``world/clock/done/<id>``       lockstep: a node finished a step            each node
 ``log``                         mission events                              world service
@@ -98,6 +100,8 @@ WORLD_CONSTANTS = "world/constants"
 WORLD_SENSE = "world/sense"
 WORLD_RULE = "world/rule"
 WORLD_SCORE = "world/score"
+WORLD_START = "world/start"
+WORLD_END = "world/end"
 CLOCK_TICK = "world/clock/tick"
 
 

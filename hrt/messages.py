@@ -45,13 +45,18 @@ class Conflicts(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class VictimReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    """Victims a robot newly sensed (or whose need of a resource it saw change), for its teammates."""
+    """Victims a robot newly sensed (or whose need of a resource it saw change), for its teammates.
+
+    It reaches the teammates within ``com_range_m`` of where the sender was (``sender_xy_m``): a live node
+    drops a report from farther away, as the lockstep runner does."""
 
     SCHEMA: ClassVar[str] = "hrt.victim_report/1"
     robot_id: str
     victim_ids: tuple[int, ...]
     xy_m: tuple[tuple[float, float], ...]  # same order as victim_ids
     needs_supply: tuple[bool, ...]  # it needs a resource before it can be carried (now)
+    sender_xy_m: tuple[float, float] = (0.0, 0.0)
+    com_range_m: float = 0.0
 
 
 class Bid(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -196,6 +201,25 @@ class MissionEvent(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     count: int = 0
 
 
+class MissionStart(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """When mission time zero was (Unix seconds) and how fast it runs: every node builds its clock from it."""
+
+    SCHEMA: ClassVar[str] = "hrt.mission_start/1"
+    mission: str
+    scenario: str
+    seed: int
+    epoch_unix_s: float
+    speed: float
+    duration_s: float
+
+
+class MissionEnd(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    SCHEMA: ClassVar[str] = "hrt.mission_end/1"
+    reason: str
+    stamp_s: float
+    score: Score
+
+
 class Tick(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """Lockstep over the bus: every node advances to ``now_s`` and decides if ``decide`` (then reports done)."""
 
@@ -281,7 +305,8 @@ class TreeSnapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 MESSAGE_TYPES: tuple[type[msgspec.Struct], ...] = (
     ConflictGroup, Conflicts, VictimReport, Bid, Release, Awards, TeamAssignment, MissionConstants,
-    ConstantsRequest, SenseRequest, Sighting, RuleRequest, RuleReply, Score, MissionEvent, Tick, TickDone,
+    ConstantsRequest, SenseRequest, Sighting, RuleRequest, RuleReply, Score, MissionEvent, MissionStart,
+    MissionEnd, Tick, TickDone,
     Command, Ack, RobotState, TreeSnapshot,
 )
 

@@ -14,20 +14,18 @@ import math
 import numpy as np
 
 from hrt import keys
-from hrt.beliefs import RobotBeliefs
 from hrt.brain import RobotBrain, Sensed, SeenAll
 from hrt.bus import InMemoryBus
 from hrt.capabilities import RobotKind
 from hrt.clock import LockstepClock
+from hrt.crew import berths as crew_berths, brain_for, initial_teams
 from hrt.kinematics import CHARGING, MOVING, KinematicFleet, close_pairs, min_separation_m
 from hrt.metrics import TrialResult
 from hrt.messages import Ack, Awards, Command, Conflicts, TeamAssignment, VictimReport
 from hrt.needs import NeedThresholds
 from hrt.negotiation import CollisionMonitor, TaskMarket
 from hrt.scenario import Scenario
-from hrt.team_formation import Candidate, form_teams
-from hrt.tree import build_needs_tree
-from hrt.world import World, berth_positions
+from hrt.world import World
 from hrt.world_port import InProcessWorld
 
 class Trial:
@@ -47,8 +45,7 @@ class Trial:
         ids = [robot_id for robot_id, _ in roster]
         kinds = [kind for _, kind in roster]
         n = len(ids)
-        berths = berth_positions(scenario.world.shelter, n)
-        chargers = berth_positions(scenario.world.charger, n)
+        berths, _ = crew_berths(scenario)
         specs = [scenario.robots.kind(kind) for kind in kinds]
         sensing = np.array([s.sensing_range_m for s in specs])
         self.sensing_range_m = sensing
@@ -66,41 +63,14 @@ class Trial:
             obstacle_energy=obstacles.tackle_energy_percent / 100.0,
         )
         # Teams: one cooperating team, or one team per kind when the kinds do not interact.
-        self.assignment: TeamAssignment = form_teams(
-            [Candidate(robot_id, kind, spec.sensing_range_m, float(berths[i, 0]), float(berths[i, 1]))
-             for i, (robot_id, kind, spec) in enumerate(zip(ids, kinds, specs))],
-            scenario.cooperative, scenario.world.rescue_area)
+        self.assignment: TeamAssignment = initial_teams(scenario)
         teams = sorted({m.team for m in self.assignment.members})
         self.markets = {t: TaskMarket(self.bus, t, len(self.world.status)) for t in teams}
         self.monitor = CollisionMonitor(self.bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
-        self.brains: list[RobotBrain] = []
-        for i, (robot_id, kind, spec) in enumerate(zip(ids, kinds, specs)):
-            beliefs = RobotBeliefs(
-                robot_id=robot_id,
-                kind=kind,
-                team="",
-                capacity=spec.capacity,
-                resources_max=spec.resources,
-                speed_m_s=scenario.speed_m_s(kind),
-                sensing_range_m=spec.sensing_range_m,
-                energy_per_m=scenario.energy_per_m(kind),
-                max_yield_ticks=spec.max_yield_ticks,
-                berth_xy=berths[i].copy(),
-                charger_xy=chargers[i].copy(),
-                xy=berths[i].copy(),
-            )
-            brain = RobotBrain(
-                beliefs,
-                self.fleet.body(i),
-                self.clock,
-                self.world_port,
-                self.bus,
-                build_needs_tree(robot_id),
-                self.thresholds,
-                sim.safety_distance_m,
-                self.assignment,
-            )
-            self.brains.append(brain)
+        self.brains: list[RobotBrain] = [
+            brain_for(scenario, i, self.fleet.body(i), self.clock, self.world_port, self.bus, self.assignment)
+            for i in range(n)
+        ]
         self.by_id = {b.beliefs.robot_id: b for b in self.brains}
         self.by_team: dict[str, list[RobotBrain]] = {}
         for brain in self.brains:
