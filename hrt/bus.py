@@ -66,8 +66,11 @@ class Bus(Protocol):
         """
         ...
 
-    def serve(self, key_expr: str, handler: Handler) -> Subscription:
-        """Answer requests on keys matching ``key_expr`` with ``handler(key, request) -> reply``."""
+    def serve(self, key_expr: str, handler: Handler, with_envelope: bool = False) -> Subscription:
+        """Answer requests on keys matching ``key_expr`` with ``handler(key, request) -> reply``.
+
+        With ``with_envelope=True`` the handler gets ``(key, envelope)``: who asks is ``envelope.sender``.
+        """
         ...
 
     def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
@@ -130,6 +133,7 @@ class _InMemoryService:
     key_expr: str
     handler: Handler
     sender: str
+    with_envelope: bool = False
     open: bool = True
 
     def close(self) -> None:
@@ -195,8 +199,8 @@ class InMemoryBus:
             delivered += 1
         return delivered
 
-    def serve(self, key_expr: str, handler: Handler) -> _InMemoryService:
-        return self._serve(key_expr, handler, self.sender)
+    def serve(self, key_expr: str, handler: Handler, with_envelope: bool = False) -> _InMemoryService:
+        return self._serve(key_expr, handler, self.sender, with_envelope)
 
     def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
         """Ask the first service whose key expression matches ``key``; it answers at once, in this call.
@@ -223,19 +227,24 @@ class InMemoryBus:
         self._queue.append((key, payload, envelope, sender, seq))
         self.published += 1
 
-    def _serve(self, key_expr: str, handler: Handler, sender: str) -> _InMemoryService:
-        service = _InMemoryService(self, key_expr, handler, sender)
+    def _serve(self, key_expr: str, handler: Handler, sender: str, with_envelope: bool = False) -> _InMemoryService:
+        service = _InMemoryService(self, key_expr, handler, sender, with_envelope)
         self._services.append(service)
         return service
 
     def _request(self, key: str, payload: Any, timeout_s: float, sender: str) -> Any | None:
         check_concrete_key(key)
         check_timeout(timeout_s)
-        if self.codec is not None:
-            payload = self._through_wire(key, payload, sender, self._next_seq(sender)).data
+        seq = self._next_seq(sender)
+        envelope = self._through_wire(key, payload, sender, seq) if self.codec is not None else None
+        if envelope is not None:
+            payload = envelope.data
         for service in list(self._services):
             if service.open and key_matches(service.key_expr, key):
-                reply = service.handler(key, payload)
+                if service.with_envelope:
+                    reply = service.handler(key, envelope or self._envelope(payload, sender, seq))
+                else:
+                    reply = service.handler(key, payload)
                 if reply is not None and self.codec is not None:
                     reply = self._through_wire(key, reply, service.sender, self._next_seq(service.sender)).data
                 return reply
@@ -285,8 +294,8 @@ class InMemoryEndpoint:
     def pump(self, max_items: int | None = None, timeout_s: float = 0.0) -> int:
         return self.bus.pump(max_items, timeout_s)
 
-    def serve(self, key_expr: str, handler: Handler) -> Subscription:
-        service = self.bus._serve(key_expr, handler, self.sender)
+    def serve(self, key_expr: str, handler: Handler, with_envelope: bool = False) -> Subscription:
+        service = self.bus._serve(key_expr, handler, self.sender, with_envelope)
         self._opened.append(service)
         return service
 

@@ -237,3 +237,10 @@ def test_closing_an_endpoint_closes_only_what_it_opened_and_closing_the_bus_clos
     assert bus.pump() == 0
     assert bus.request("svc", 0, timeout_s=0.1) is None
     assert seen == [("bus", 1)]
+
+
+@pytest.mark.parametrize("with_codec", [True, False])
+def test_a_service_with_the_envelope_learns_who_asks(with_codec):
+    bus = InMemoryBus(codec=codec() if with_codec else None)
+    bus.endpoint("world").serve("world/whoami", lambda key, env: Where(env.sender), with_envelope=True)
+    assert bus.endpoint("c7").request("world/whoami", Where("?"), timeout_s=0.1) == Where("c7")
