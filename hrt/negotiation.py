@@ -135,6 +135,15 @@ class TaskMarket:
         if release.round_over:
             self._drop_reservations(release.robot_id)
 
+    def forget(self, robot: str) -> None:
+        """A robot is gone: every victim it owned or reserved is free for the team again."""
+        for (task, victim), owner in list(self.owner.items()):
+            if owner == robot:
+                del self.owner[(task, victim)]
+                self._owned[task][victim] = False
+                self._freed = True
+        self._drop_reservations(robot)
+
     def _drop_reservations(self, robot: str) -> None:
         for (task, victim), planner in list(self.reserved.items()):
             if planner == robot:

@@ -16,13 +16,13 @@ from hrt.clock import Clock
 from hrt.kinematics import FleetBody, KinematicFleet
 
 
-class KinematicUGV(FleetBody):
-    """One ground robot: the fleet's own Body (:class:`hrt.kinematics.FleetBody`) over a one-robot fleet."""
+class KinematicBody(FleetBody):
+    """One robot of any kind on the experiment's kinematic model: the fleet's own Body
+    (:class:`hrt.kinematics.FleetBody`) over a one-robot fleet. An observer on it is a drone flown as the
+    experiment flies it (a point at its speed), for missions that do not want JSBSim."""
 
     def __init__(self, robot_id: str, kind: RobotKind, x_m: float, y_m: float, energy_per_m: float,
                  clock: Clock, physics_dt_s: float = 0.25) -> None:
-        if kind not in (RobotKind.CARRIER, RobotKind.SUPPLIER):
-            raise ValueError(f"a UGV is a carrier or a supplier, not a {kind.value}")
         if not physics_dt_s > 0:
             raise ValueError(f"physics_dt_s must be > 0, got {physics_dt_s}")
         fleet = KinematicFleet([robot_id], [kind], np.array([[x_m, y_m]]), np.array([energy_per_m]),
@@ -37,3 +37,13 @@ class KinematicUGV(FleetBody):
         target_s = self.clock.now_s() if t_s is None else t_s
         while self.fleet.now_s + self.physics_dt_s <= target_s + 1e-9:
             self.fleet.step(self.physics_dt_s)
+
+
+class KinematicUGV(KinematicBody):
+    """One ground robot (a carrier or a supplier) on the kinematic model."""
+
+    def __init__(self, robot_id: str, kind: RobotKind, x_m: float, y_m: float, energy_per_m: float,
+                 clock: Clock, physics_dt_s: float = 0.25) -> None:
+        if kind not in (RobotKind.CARRIER, RobotKind.SUPPLIER):
+            raise ValueError(f"a UGV is a carrier or a supplier, not a {kind.value}")
+        super().__init__(robot_id, kind, x_m, y_m, energy_per_m, clock, physics_dt_s)

@@ -1,0 +1,227 @@
+"""One robot as a node of a live mission: its brain on the bus, its body, its loop.
+
+A :class:`RobotNode` is what ``hrt robot`` runs: the same brain as the lockstep runner
+(:func:`hrt.crew.brain_for`), plugged into the mission's bus, the World port over that bus
+(:class:`hrt.world_client.BusWorld`), the mission Clock, and a body (a kinematic UGV of its own, or a UAV behind
+MAVLink). What the runner does for every robot at once, the node does for its one robot:
+
+* at the decision rate it asks the world what its sensors see, ticks the needs tree, and publishes its state
+  (``robot/<id>/state``) and, when the running branch changed, its tree (``robot/<id>/tree``);
+* between ticks it advances its body (``advance_body``) and pumps the bus: teammates' victim reports (kept only
+  from senders within their radio range, the runner's rule), the team's awards, conflict groups, the team
+  assignment, and operator commands on ``robot/<id>/cmd``, ``robot/<kind>/cmd`` and ``robot/all/cmd``, each
+  handled on receipt and acknowledged at once on ``robot/<id>/ack``.
+
+When the world service is gone (its liveliness token went, or a request got no answer) the node holds its body
+and stops ticking the tree -- a robot does not drive on blind -- says so once on the log, and goes on when the
+world answers again.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Callable
+
+import numpy as np
+import py_trees
+
+from hrt import keys
+from hrt.body import Body, BodyMode
+from hrt.brain import Sensed
+from hrt.bus import Bus
+from hrt.clock import Clock
+from hrt.crew import brain_for, roster_index
+from hrt.messages import (
+    Awards, Command, Conflicts, MissionEvent, RobotState, TeamAssignment, TreeSnapshot, VictimReport,
+)
+from hrt.needs import needs_levels
+from hrt.scenario import Scenario
+from hrt.world_port import WorldPort
+
+log = logging.getLogger("hrt.robot")
+
+
+class RobotNode:
+    def __init__(self, bus: Bus, scenario: Scenario, robot_id: str, body: Body, clock: Clock, world: WorldPort,
+                 assignment: TeamAssignment, advance_body: Callable[[float], None] | None = None) -> None:
+        self.bus = bus
+        self.scenario = scenario
+        self.robot_id = robot_id
+        self.index, self.kind = roster_index(scenario, robot_id)
+        self.body = body
+        self.clock = clock
+        self.world = world
+        self.advance_body = advance_body
+        self.brain = brain_for(scenario, self.index, body, clock, world, bus, assignment)
+        self.world_alive = True
+        self._holding_blind = False
+        self._last_tip = ""
+        self.decisions = 0
+        self.reports_out_of_range = 0
+        self._team_subscriptions: list = []
+        self._subscriptions = [
+            bus.subscribe(keys.CONFLICTS, self._on_conflicts),
+            bus.subscribe(keys.ASSIGNMENT, self._on_assignment),
+        ] + [bus.subscribe(keys.robot_cmd(target), self._on_command)
+             for target in (robot_id, self.kind.value, "all")]
+        self._subscribe_team()
+
+    # -- what arrives -------------------------------------------------------------------------------------
+
+    def _subscribe_team(self) -> None:
+        for s in self._team_subscriptions:
+            s.close()
+        team = self.brain.beliefs.team
+        self._team_subscriptions = [
+            self.bus.subscribe(f"team/{team}/victims/*", self._on_report),
+            self.bus.subscribe(keys.team_awards(team), self._on_awards),
+        ]
+
+    def _on_report(self, key: str, report: VictimReport) -> None:
+        if report.robot_id == self.robot_id:
+            return
+        xy = self.body.xy
+        if math.hypot(report.sender_xy_m[0] - xy[0], report.sender_xy_m[1] - xy[1]) > report.com_range_m:
+            self.reports_out_of_range += 1
+            return
+        self.brain.inbox.reports.append((np.array(report.victim_ids, dtype=int),
+                                         np.array(report.xy_m, dtype=float).reshape(-1, 2),
+                                         np.array(report.needs_supply, dtype=bool)))
+
+    def _on_awards(self, key: str, awards: Awards) -> None:
+        self.brain.on_awards(awards)
+
+    def _on_conflicts(self, key: str, conflicts: Conflicts) -> None:
+        for group in conflicts.groups:
+            if self.robot_id in group.members:
+                self.brain.inbox.conflict = group
+
+    def _on_assignment(self, key: str, assignment: TeamAssignment) -> None:
+        team = self.brain.beliefs.team
+        self.brain.on_assignment(assignment)
+        if self.brain.beliefs.team != team:
+            self._subscribe_team()
+
+    def _on_command(self, key: str, command: Command) -> None:
+        if key.split("/")[1] != command.target:
+            return  # a command travels on its target's key
+        self.brain.on_command(command)
+        self.flush_acks()
+
+    def flush_acks(self) -> None:
+        for ack in self.brain.orders.drain():
+            self.bus.publish(keys.robot_ack(self.robot_id), ack)
+
+    # -- presence of the world ------------------------------------------------------------------------------
+
+    def world_present(self, alive: bool) -> None:
+        self.world_alive = alive
+
+    def _hold_blind(self) -> None:
+        if not self._holding_blind:
+            self._holding_blind = True
+            self.body.hold()
+            text = f"{self.robot_id}: world service gone, holding until it is back"
+            log.warning(text)
+            self.bus.publish(keys.LOG, MissionEvent(event="world_lost", stamp_s=self.clock.now_s(),
+                                                    robot_id=self.robot_id, detail=text))
+
+    # -- the decision tick --------------------------------------------------------------------------------
+
+    def decide(self) -> None:
+        """One decision: sense through the world, tick the tree, publish acks, state and tree."""
+        if self.world_alive:
+            sighting = self.world.sense(self.robot_id, self.body.xy, self.brain.beliefs.sensing_range_m)
+        else:
+            sighting = None
+        if sighting is None:
+            self._hold_blind()
+        else:
+            if self._holding_blind:
+                self._holding_blind = False
+                self.bus.publish(keys.LOG, MissionEvent(event="world_back", stamp_s=self.clock.now_s(),
+                                                        robot_id=self.robot_id))
+            self.brain.inbox.sensed = Sensed(
+                np.array(sighting.waiting_ids, dtype=int), np.array(sighting.waiting_xy_m, dtype=float).reshape(-1, 2),
+                np.array(sighting.needs_supply, dtype=bool), np.array(sighting.gone_ids, dtype=int))
+            self.brain.tick()
+            self.decisions += 1
+        self.flush_acks()
+        self.publish_state()
+        self._publish_tree_if_changed()
+
+    def state(self) -> RobotState:
+        brain, b = self.brain, self.brain.beliefs
+        s = self.body.state()
+        x, y, z = s.position_m
+        vx, vy, _ = s.velocity_m_s
+        need = "world lost" if self._holding_blind else brain.active_need()
+        tip = brain.tree.tip()
+        return RobotState(
+            robot_id=self.robot_id, kind=self.kind.value, team=b.team, stamp_s=self.clock.now_s(),
+            x_m=x, y_m=y, z_m=z, vx_m_s=vx, vy_m_s=vy, energy_fraction=s.energy_fraction,
+            body_mode=s.mode.value, operator_mode=brain.orders.mode, need=need,
+            task=tip.name if tip is not None else "", load=len(b.load), award=b.award, rounds=b.rounds,
+            needs={k: float(v) for k, v in needs_levels(brain.needs_beliefs(), brain.thresholds).items()
+                   if math.isfinite(v)},
+        )
+
+    def publish_state(self) -> None:
+        self.bus.publish(keys.robot_state(self.robot_id), self.state())
+
+    def tree_snapshot(self) -> TreeSnapshot:
+        root = self.brain.tree
+        tip = root.tip()
+        path = []
+        node = tip
+        while node is not None:
+            path.append(node.name)
+            node = node.parent
+        return TreeSnapshot(robot_id=self.robot_id, stamp_s=self.clock.now_s(),
+                            tip=tip.name if tip is not None else "", active_path=tuple(reversed(path)),
+                            drawing=py_trees.display.unicode_tree(root, show_status=True))
+
+    def _publish_tree_if_changed(self) -> None:
+        tip = self.brain.tree.tip()
+        name = tip.name if tip is not None else ""
+        if name != self._last_tip:
+            self._last_tip = name
+            self.bus.publish(keys.robot_tree(self.robot_id), self.tree_snapshot())
+
+    # -- the loop -----------------------------------------------------------------------------------------
+
+    def run(self, until_s: float, should_stop: Callable[[], bool] = lambda: False,
+            on_pump: Callable[[], None] | None = None) -> None:
+        """Decide every ``decision_dt_s`` of mission time until ``until_s`` or ``should_stop()``; between
+        decisions advance the body every ``physics_dt_s`` and pump the bus (waiting on it, not sleeping)."""
+        sim = self.scenario.simulation
+        speed = float(getattr(self.clock, "speed", 1.0))
+        now = self.clock.now_s()
+        next_decide_s = math.ceil(now / sim.decision_dt_s) * sim.decision_dt_s
+        while not should_stop():
+            now = self.clock.now_s()
+            if now >= until_s:
+                break
+            if self.advance_body is not None:
+                self.advance_body(now)
+            if now + 1e-9 >= next_decide_s:
+                self.decide()
+                next_decide_s += sim.decision_dt_s
+                if next_decide_s < now:  # fell behind (a slow machine): skip, do not bunch the ticks
+                    next_decide_s = math.ceil(now / sim.decision_dt_s) * sim.decision_dt_s
+            wake_s = min(next_decide_s, now + sim.physics_dt_s)
+            self.bus.pump(timeout_s=max(0.0, (wake_s - self.clock.now_s()) / speed))
+            if on_pump is not None:
+                on_pump()
+
+    def stop_safely(self) -> None:
+        """The mission is over or the node is told to end: the body holds (a UAV hovers)."""
+        if self.body.mode not in (BodyMode.STOPPED, BodyMode.CHARGING):
+            self.body.hold()
+        self.flush_acks()
+        self.publish_state()
+
+    def close(self) -> None:
+        for s in self._subscriptions + self._team_subscriptions:
+            s.close()

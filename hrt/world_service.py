@@ -1,0 +1,291 @@
+"""The world service of a live mission: ground truth, sensing, the rules, the team's markets, the score, the log.
+
+One :class:`WorldService` per mission (``hrt world``). It holds the same :class:`hrt.world.World` as a lockstep
+trial of the scenario and seed (same victims), and answers on the bus:
+
+* ``world/constants`` -- the mission constants a robot is told once (:class:`hrt.messages.MissionConstants`);
+* ``world/sense`` -- what a robot's sensors see from where it is (:class:`hrt.messages.Sighting`);
+* ``world/rule`` -- pick up, supply, drop off, restock, recharge, each answered with the rule's result;
+* ``team/assignment`` and ``world/start`` -- the teams, and when mission time began (also published).
+
+It also hosts each team's auctioneer (:class:`hrt.negotiation.TaskMarket`), runs the collision monitor over
+the robots' published states (``team/conflicts``), publishes the score on ``world/score`` when it changes, and
+appends every event to the mission log (:mod:`hrt.mission_log`) before it answers the request that caused it.
+
+Rules about failures:
+
+* A victim is rescued once, whatever fails: a drop-off counts only victims the world has as carried by that
+  robot.
+* A robot that goes away (its liveliness token is gone) gives its tasks back to its team (award and round
+  reservations), and the victims it carried are put down where it was last seen: waiting again, to be picked
+  up by another robot (event ``dropped``). They were not rescued, so nothing is counted twice.
+* :meth:`WorldService.resume` rebuilds the state from a log, so a restarted service goes on where the killed
+  one stopped.
+
+The service trusts the position a robot gives with its request (its body's reading).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import msgspec
+import numpy as np
+
+from hrt import keys
+from hrt.bus import Bus
+from hrt.clock import Clock
+from hrt.crew import initial_teams
+from hrt.messages import (
+    Ack, ConstantsRequest, MissionEnd, MissionEvent, MissionStart, RobotState, RuleReply, RuleRequest, Score,
+    SenseRequest, TeamAssignment,
+)
+from hrt.mission_log import MissionLog
+from hrt.negotiation import CollisionMonitor, TaskMarket
+from hrt.scenario import Scenario
+from hrt.world import RuleResult, VictimStatus, World
+from hrt.world_port import constants_of, sighting_of
+
+
+def world_of(scenario: Scenario, seed: int) -> World:
+    """The ground truth a lockstep trial of ``scenario`` with ``seed`` starts from (the same victims)."""
+    world_seed, _ = np.random.SeedSequence(int(seed)).spawn(2)
+    return World.generate(scenario.world, np.random.default_rng(world_seed))
+
+
+class WorldService:
+    def __init__(self, bus: Bus, scenario: Scenario, seed: int, mission: str, clock: Clock,
+                 log: MissionLog | None = None) -> None:
+        self.bus = bus
+        self.scenario = scenario
+        self.seed = int(seed)
+        self.mission = mission
+        self.clock = clock
+        self.log = log
+        self.world = world_of(scenario, seed)
+        self.constants = constants_of(scenario.world, len(self.world.status))
+        self.assignment: TeamAssignment = initial_teams(scenario)
+        self.robot_ids = [rid for rid, _ in scenario.roster()]
+        sim = scenario.simulation
+        self.markets = {t: TaskMarket(bus, t, len(self.world.status))
+                        for t in sorted({m.team for m in self.assignment.members})}
+        self.monitor = CollisionMonitor(bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
+        self.states: dict[str, RobotState] = {}
+        self.carried_by: dict[int, str] = {}
+        self.rescued_by: dict[str, int] = {}
+        self.alive: set[str] = set()
+        self.start: MissionStart | None = None
+        self.ended: MissionEnd | None = None
+        self._next_decide_s = 0.0
+        self._last_score: Score | None = None
+        self._subscriptions = [
+            bus.serve(keys.WORLD_CONSTANTS, self._on_constants),
+            bus.serve(keys.WORLD_SENSE, self._on_sense),
+            bus.serve(keys.WORLD_RULE, self._on_rule),
+            bus.serve(keys.ASSIGNMENT, lambda key, request: self.assignment),
+            bus.serve(keys.WORLD_START, lambda key, request: self.start),
+            bus.subscribe(keys.ALL_STATES, self._on_state),
+            bus.subscribe(keys.ALL_ACKS, self._on_ack),
+        ]
+
+    # -- the mission --------------------------------------------------------------------------------------
+
+    def begin(self, epoch_unix_s: float, speed: float) -> MissionStart:
+        """Mission time starts (once): published on ``world/start`` and answered there to late joiners."""
+        if self.start is None:
+            self.start = MissionStart(mission=self.mission, scenario=self.scenario.name, seed=self.seed,
+                                      epoch_unix_s=float(epoch_unix_s), speed=float(speed),
+                                      duration_s=self.scenario.simulation.duration_s)
+            self._event("mission_start", detail=json.dumps(msgspec.to_builtins(self.start)))
+        self.bus.publish(keys.WORLD_START, self.start)
+        self.bus.publish(keys.ASSIGNMENT, self.assignment)
+        return self.start
+
+    def step(self) -> None:
+        """The service's periodic work at mission time now: conflicts and auctions at the decision rate,
+        the score when it changed, the log's fsync."""
+        now = self.clock.now_s()
+        if now + 1e-9 >= self._next_decide_s:
+            self._next_decide_s = now + self.scenario.simulation.decision_dt_s
+            self._announce_conflicts()
+            for market in self.markets.values():
+                market.resolve()
+        score = self.score()
+        if score != self._last_score:
+            self._last_score = score
+            self.bus.publish(keys.WORLD_SCORE, score)
+        if self.log is not None:
+            self.log.tick()
+
+    def end(self, reason: str) -> MissionEnd:
+        if self.ended is None:
+            self.ended = MissionEnd(reason=reason, stamp_s=self.clock.now_s(), score=self.score())
+            self._event("mission_end", detail=reason, count=self.world.rescued)
+        self.bus.publish(keys.WORLD_END, self.ended)
+        return self.ended
+
+    def close(self) -> None:
+        for s in self._subscriptions:
+            s.close()
+        if self.log is not None:
+            self.log.close()
+
+    def score(self) -> Score:
+        w = self.world
+        return Score(rescued=int(w.rescued), victims=len(w.status), victims_found=int(w.discovered.sum()),
+                     supplies=int(w.supplies), recharges=int(w.recharges), rescued_by=dict(sorted(self.rescued_by.items())))
+
+    # -- presence -----------------------------------------------------------------------------------------
+
+    def robot_present(self, robot_id: str, alive: bool) -> None:
+        """A node's liveliness token came or went."""
+        if robot_id not in self.robot_ids:
+            return
+        if alive and robot_id not in self.alive:
+            self.alive.add(robot_id)
+            self._event("robot_joined", robot_id=robot_id)
+        elif not alive and robot_id in self.alive:
+            self.alive.discard(robot_id)
+            self._robot_gone(robot_id)
+
+    def _robot_gone(self, robot_id: str) -> None:
+        for market in self.markets.values():
+            market.forget(robot_id)
+        dropped = sorted(v for v, r in self.carried_by.items() if r == robot_id)
+        state = self.states.get(robot_id)
+        where = (state.x_m, state.y_m) if state is not None and math.isfinite(state.x_m) else None
+        for v in dropped:
+            del self.carried_by[v]
+            self.world.status[v] = VictimStatus.WAITING
+            if where is not None:
+                self.world.victims_xy[v] = where
+        self._event("robot_left", robot_id=robot_id)
+        if dropped:
+            self._event("dropped", robot_id=robot_id, victims=tuple(dropped),
+                        detail="" if where is None else f"{where[0]:.3f},{where[1]:.3f}")
+        self.states.pop(robot_id, None)
+
+    # -- requests -----------------------------------------------------------------------------------------
+
+    def _on_constants(self, key: str, request: ConstantsRequest):
+        return self.constants
+
+    def _on_sense(self, key: str, request: SenseRequest):
+        if not all(math.isfinite(v) for v in (request.x_m, request.y_m, request.range_m)) or request.range_m < 0:
+            return None
+        [(waiting, gone)] = self.world.sense(np.array([[request.x_m, request.y_m]]), np.array([request.range_m]))
+        return sighting_of(self.world, waiting, gone)
+
+    def _on_rule(self, key: str, r: RuleRequest) -> RuleReply:
+        if r.robot_id not in self.robot_ids:
+            return RuleReply(False, f"unknown robot {r.robot_id!r}")
+        if not (math.isfinite(r.x_m) and math.isfinite(r.y_m)):
+            return RuleReply(False, "position is not finite")
+        xy = np.array([r.x_m, r.y_m])
+        w = self.world
+        n = len(w.status)
+        if r.rule in ("pick_up", "supply") and (len(r.victims) != 1 or not 0 <= r.victims[0] < n):
+            return RuleReply(False, f"{r.rule} needs one victim id in 0..{n - 1}")
+        if r.rule == "pick_up":
+            v = r.victims[0]
+            result = w.pick_up(xy, v, r.load, r.capacity)
+            if result.ok:
+                self.carried_by[v] = r.robot_id
+                self._event("pick_up", robot_id=r.robot_id, victims=(v,))
+        elif r.rule == "supply":
+            v = r.victims[0]
+            result = w.supply(xy, v, r.resources_left)
+            if result.ok:
+                self._event("supply", robot_id=r.robot_id, victims=(v,))
+        elif r.rule == "drop_off":
+            # only victims the world has on board this robot count: one already delivered, or put down when
+            # the world thought the robot gone, is not rescued twice
+            mine = [v for v in r.victims if self.carried_by.get(v) == r.robot_id]
+            if not r.victims:
+                result = RuleResult(False, "nothing to drop off")
+            elif not w.in_place(w.spec.shelter, xy):
+                result = RuleResult(False, "not at the shelter")
+            else:
+                result = w.drop_off(xy, mine) if mine else RuleResult(True, count=0)
+            if result.ok:
+                for v in mine:
+                    self.carried_by.pop(v, None)
+                if result.count:
+                    self.rescued_by[r.robot_id] = self.rescued_by.get(r.robot_id, 0) + result.count
+                self._event("drop_off", robot_id=r.robot_id, victims=tuple(mine), count=result.count)
+        elif r.rule == "restock":
+            result = w.restock(xy)
+            if result.ok:
+                self._event("restock", robot_id=r.robot_id)
+        else:  # recharge
+            result = w.may_recharge(xy)
+            if result.ok:
+                self._event("recharge", robot_id=r.robot_id)
+        return RuleReply(result.ok, result.reason, result.count)
+
+    # -- what the robots publish ----------------------------------------------------------------------------
+
+    def _on_state(self, key: str, state: RobotState) -> None:
+        if state.robot_id in self.robot_ids and key == keys.robot_state(state.robot_id):
+            self.states[state.robot_id] = state
+
+    def _on_ack(self, key: str, ack: Ack) -> None:
+        self._event("ack", robot_id=ack.robot_id,
+                    detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
+                           + (f": {ack.reason}" if ack.reason else ""))
+
+    def _announce_conflicts(self) -> None:
+        movers = [s for s in self.states.values()
+                  if s.body_mode == "moving" and math.hypot(s.vx_m_s, s.vy_m_s) > 0 and math.isfinite(s.x_m)]
+        if len(movers) < 2:
+            return
+        speed = np.array([math.hypot(s.vx_m_s, s.vy_m_s) for s in movers])
+        heading = np.array([(s.vx_m_s, s.vy_m_s) for s in movers]) / speed[:, None]
+        groups = self.monitor.detect([s.robot_id for s in movers], np.array([(s.x_m, s.y_m) for s in movers]),
+                                     heading, speed, np.array([s.energy_fraction for s in movers]))
+        self.monitor.announce(groups)
+
+    # -- the log ------------------------------------------------------------------------------------------
+
+    def _event(self, event: str, **fields) -> None:
+        record = MissionEvent(event=event, stamp_s=self.clock.now_s(), **fields)
+        if self.log is not None:
+            self.log.append(record)
+        self.bus.publish(keys.LOG, record)
+
+    def resume(self, events: list[MissionEvent]) -> None:
+        """Rebuild the state a killed service had from its log (its events, in order)."""
+        w = self.world
+        for e in events:
+            if e.event == "pick_up":
+                for v in e.victims:
+                    w.status[v] = VictimStatus.CARRIED
+                    w.discovered[v] = True
+                    self.carried_by[v] = e.robot_id
+            elif e.event == "supply":
+                for v in e.victims:
+                    w.supplied[v] = True
+                    w.discovered[v] = True
+                    w.supplies += 1
+            elif e.event == "drop_off":
+                for v in e.victims:
+                    w.status[v] = VictimStatus.RESCUED
+                    self.carried_by.pop(v, None)
+                w.rescued += e.count
+                if e.count:
+                    self.rescued_by[e.robot_id] = self.rescued_by.get(e.robot_id, 0) + e.count
+            elif e.event == "recharge":
+                w.recharges += 1
+            elif e.event == "dropped":
+                for v in e.victims:
+                    w.status[v] = VictimStatus.WAITING
+                    self.carried_by.pop(v, None)
+                    if e.detail:
+                        x, y = (float(p) for p in e.detail.split(","))
+                        w.victims_xy[v] = (x, y)
+            elif e.event == "mission_start" and self.start is None:
+                start = MissionStart(**json.loads(e.detail))
+                self.start = start
+        self._event("resumed", detail=f"{len(events)} events")
+
