@@ -86,7 +86,7 @@ def test_hrt_uav_runs_and_talks_to_its_ground_station(tmp_path):
         finally:
             stdout, _ = proc.communicate(timeout=60)
     assert proc.returncode == 0
-    assert "sysid 7 (point-mass)" in stdout and "signing on" in stdout
+    assert "sysid 7 (point-mass, px4 flavour)" in stdout and "signing on" in stdout
 
 
 def test_hrt_uav_in_its_own_process_is_flown_by_a_ground_station_at_scaled_time():

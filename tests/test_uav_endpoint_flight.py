@@ -54,10 +54,11 @@ def take_off_to_20(gcs: GroundStation) -> None:
     assert reached is not None, "did not reach 20 m within 20 s"
 
 
-def test_heartbeat_is_an_honest_generic_quadrotor(pm_gcs):
+def test_heartbeat_is_a_quadrotor_of_the_default_px4_flavour_standing_by_in_hold(pm_gcs):
     hb = pm_gcs.wait_type("HEARTBEAT", 2.0)
     assert hb is not None
-    assert hb.type == L.MAV_TYPE_QUADROTOR and hb.autopilot == L.MAV_AUTOPILOT_GENERIC
+    assert hb.type == L.MAV_TYPE_QUADROTOR and hb.autopilot == L.MAV_AUTOPILOT_PX4
+    assert hb.custom_mode == (3 << 24 | 4 << 16)  # PX4's AUTO (main 4), sub-mode LOITER (3): "Hold"
     assert hb.base_mode & L.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and not hb.base_mode & L.MAV_MODE_FLAG_SAFETY_ARMED
     assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
     assert hb._header is not None and pm_gcs.conn.mavlink20()
@@ -209,9 +210,10 @@ def test_each_command_is_acked_with_the_right_result(pm_gcs):
     # in the air: takeoff and disarm are the wrong state
     assert g.command(L.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, HOME.alt_m + 10) == L.MAV_RESULT_TEMPORARILY_REJECTED
     assert g.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 0) == L.MAV_RESULT_TEMPORARILY_REJECTED
-    # set mode GUIDED by custom mode, then follow a SET_POSITION_TARGET_LOCAL_NED
-    assert g.command(L.MAV_CMD_DO_SET_MODE, L.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 12) == L.MAV_RESULT_ACCEPTED  # GUIDED
-    assert g.command(L.MAV_CMD_DO_SET_MODE, L.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4) == L.MAV_RESULT_DENIED  # PX4's AUTO: not ours
+    # set mode Hold (PX4: main 4 AUTO, sub 3 LOITER), then follow a SET_POSITION_TARGET_LOCAL_NED
+    assert g.command(L.MAV_CMD_DO_SET_MODE, L.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3) == L.MAV_RESULT_ACCEPTED
+    assert g.command(L.MAV_CMD_DO_SET_MODE, L.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 12) == L.MAV_RESULT_DENIED  # no main mode 12
+    g.command(L.MAV_CMD_DO_PAUSE_CONTINUE, 1)  # the operator's Hold is latched: continue, so setpoints are followed
     for _ in range(20):
         g.mav.set_position_target_local_ned_send(0, 1, 1, L.MAV_FRAME_LOCAL_NED, 0b110111111000, 30.0, -20.0, -15.0,
                                                  0, 0, 0, 0, 0, 0, 0, 0)

@@ -16,7 +16,9 @@ from uav_harness import HOME, GroundStation, latlon_to_local, local_to_latlon
 from vehicles.uav.point_mass import PointMassVehicle
 
 L = mavutil.mavlink
-HOLD, GUIDED, RTL, LAND = 11, 12, 16, 15  # custom modes, as documented in vehicles/uav/flight_mode.py
+# The generic flavour's custom modes (docs/uav_endpoint.md): unlike PX4's, HOLD and GUIDED look different on the wire
+HOLD, GUIDED, RTL, LAND = 11, 12, 16, 15
+GENERIC = "generic"
 STEP_S = 0.05
 
 
@@ -39,7 +41,7 @@ def reported_position(g: GroundStation):
 
 
 def test_link_loss_holds_then_returns_at_the_documented_times():
-    g = GroundStation(PointMassVehicle(), params={"FS_LINK_HOLD_S": 3.0, "FS_LINK_RTL_S": 4.0})
+    g = GroundStation(PointMassVehicle(), flavour=GENERIC, params={"FS_LINK_HOLD_S": 3.0, "FS_LINK_RTL_S": 4.0})
     try:
         fly_out(g)
         g.heartbeats = False
@@ -69,7 +71,7 @@ def test_link_loss_holds_then_returns_at_the_documented_times():
 
 def test_low_battery_returns_and_critical_battery_lands():
     # 27 % at start: the point mass drains 175 W from 266 kJ, about 0.066 %/s, so 25 % comes after ~30 s of flight
-    g = GroundStation(PointMassVehicle(initial_charge=0.27))
+    g = GroundStation(PointMassVehicle(initial_charge=0.27), flavour=GENERIC)
     try:
         fly_out(g, north_m=80.0)
         rtl = mode_change(g, RTL, 60.0)
@@ -87,7 +89,7 @@ def test_low_battery_returns_and_critical_battery_lands():
     finally:
         g.close()
 
-    g = GroundStation(PointMassVehicle(initial_charge=0.12), params={"FS_BATT_LOW_PCT": 5.0})
+    g = GroundStation(PointMassVehicle(initial_charge=0.12), flavour=GENERIC, params={"FS_BATT_LOW_PCT": 5.0})
     try:
         fly_out(g, north_m=60.0)
         land = mode_change(g, LAND, 60.0)
@@ -103,7 +105,7 @@ def test_low_battery_returns_and_critical_battery_lands():
 @pytest.mark.parametrize("param, value, outside", [("FENCE_RADIUS_M", 90.0, (200.0, 10.0)),
                                                    ("FENCE_ALT_MAX_M", 15.0, (50.0, 30.0))])
 def test_fence_breach_returns(param, value, outside):
-    g = GroundStation(PointMassVehicle())
+    g = GroundStation(PointMassVehicle(), flavour=GENERIC)
     try:
         fly_out(g, north_m=120.0)
         # the fence shrinks under the vehicle (as a gust or drift would push it out): it must come back
@@ -123,7 +125,7 @@ def test_fence_breach_returns(param, value, outside):
 
 
 def test_operator_pause_is_latched_until_continue():
-    g = GroundStation(PointMassVehicle())
+    g = GroundStation(PointMassVehicle(), flavour=GENERIC)
     try:
         fly_out(g, north_m=30.0)
         corners = [(60.0, 0.0), (60.0, 60.0)]

@@ -13,7 +13,7 @@ import math
 import random
 
 import pytest
-from pymavlink.dialects.v20 import common as mavlink
+from pymavlink.dialects.v20 import development as mavlink  # the endpoint's dialect: common + standard modes
 
 from vehicles.uav import telemetry
 from vehicles.uav.flight_mode import FlightMode
@@ -43,7 +43,8 @@ def random_context(rng: random.Random) -> telemetry.TelemetryContext:
     return telemetry.TelemetryContext(
         time_boot_ms=rng.choice([0, rng.randrange(2**32 // 1000)]), state=state,
         frame=LocalFrame(GeoPoint(rng.uniform(-60, 60), rng.uniform(-179, 179), rng.uniform(-10, 3000))),
-        mode=rng.choice(list(FlightMode)), system_status=rng.randrange(9), mission_seq=rng.randrange(100),
+        mode=rng.choice(list(FlightMode)), autopilot=rng.choice([0, 3, 12]),
+        custom_mode=rng.choice([0, 4, rng.randrange(2**32)]), standard_mode=rng.randrange(9), system_status=rng.randrange(9), mission_seq=rng.randrange(100),
         mission_total=rng.randrange(100), mission_state=rng.randrange(6), comm_errors=rng.choice([0, 70000, 12]),
     )
 

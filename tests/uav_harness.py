@@ -38,13 +38,14 @@ def latlon_to_local(lat_deg: float, lon_deg: float) -> tuple[float, float]:
 class GroundStation:
     """Drives ``endpoint`` with a shared LockstepClock and plays a GCS over a mavutil connection."""
 
-    def __init__(self, vehicle, *, params=None, signing_key=None, gcs_key=None, sysid=1, dt_s=0.05):
+    def __init__(self, vehicle, *, params=None, signing_key=None, gcs_key=None, sysid=1, dt_s=0.05, flavour="px4",
+                 dialect="common"):
         self.clock = LockstepClock()
         self.endpoint = MavlinkVehicleEndpoint(vehicle, self.clock, sysid=sysid, listen=("127.0.0.1", 0), gcs=None,
-                                               home=HOME, params=params, signing_key=signing_key)
+                                               home=HOME, params=params, signing_key=signing_key, flavour=flavour)
         port = self.endpoint.local_address[1]
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190,
-                                               dialect="common")
+                                               dialect=dialect)
         deliver_synchronously(self.endpoint, self.conn)  # a frame sent before a step is read in that step
         if gcs_key is not None:
             self.conn.setup_signing(gcs_key, sign_outgoing=True)

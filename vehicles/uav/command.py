@@ -3,7 +3,9 @@
 By default it sends to a ground station at udp:127.0.0.1:14550 (where QGroundControl and MAVProxy listen) and
 listens on udp:127.0.0.1:(18570 + sysid - 1) for whoever talks to it (it also answers every peer that sends it
 a valid frame). ``--speed K`` runs it K times faster than real time; ``--duration`` ends it after that much
-mission time. Bad flags, an unreadable or short key file, or a busy port: one line on stderr, exit code 2.
+mission time. ``--flavour`` chooses how the vehicle names its modes (px4, the default, ardupilot or generic:
+``vehicles.uav.flavour``). Bad flags, an unreadable or short key file, or a busy port: one line on stderr, exit
+code 2.
 """
 
 from __future__ import annotations
@@ -48,6 +50,15 @@ def _param(text: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(f"--param wants NAME=NUMBER, got {text!r}") from None
 
 
+def _flavour(text: str) -> str:
+    from vehicles.uav.flavour import flavour_named
+
+    try:
+        return flavour_named(text).name
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _resolve(address: tuple[str, int], flag: str) -> tuple[str, int]:
     import socket
 
@@ -71,6 +82,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=_bounded(float, 0.01, 1000, "--speed"), default=1.0, help="times faster than real time")
     parser.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key: 32 raw bytes or 64 hex digits")
     parser.add_argument("--model", choices=("jsbsim", "point-mass"), default="jsbsim", help="flight model")
+    parser.add_argument("--flavour", type=_flavour, default="px4", metavar="px4|ardupilot|generic",
+                        help="which autopilot's mode names and numbers the vehicle speaks (default px4)")
     parser.add_argument("--duration", type=_bounded(float, 0, 1e9, "--duration"), default=None,
                         help="stop after this many seconds of mission time (default: run until Ctrl-C)")
     parser.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
@@ -102,13 +115,13 @@ def run(args: argparse.Namespace) -> int:
     try:
         endpoint = MavlinkVehicleEndpoint(vehicle, clock, sysid=args.sysid, listen=listen, gcs=gcs,
                                           home=GeoPoint(args.lat, args.lon, args.alt), params=dict(args.param),
-                                          signing_key=key)
+                                          signing_key=key, flavour=args.flavour)
     except ParamError as exc:
         raise UserInputError(f"--param: {exc}") from None
     except OSError as exc:
         raise UserInputError(str(exc)) from None
     host, port = endpoint.local_address
-    print(f"hrt uav: sysid {args.sysid} ({args.model}) listening on udp:{host}:{port}, sending to "
+    print(f"hrt uav: sysid {args.sysid} ({args.model}, {args.flavour} flavour) listening on udp:{host}:{port}, sending to "
           f"udp:{args.gcs[0]}:{args.gcs[1]}, signing {'on' if key else 'OFF'}, speed {args.speed:g}x", flush=True)
     try:
         # One loop every 20 ms of wall time (fewer sleeps at high speed); the vehicle steps in pieces <= 0.1 s.

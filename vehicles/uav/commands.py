@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 from vehicles.uav import telemetry
-from vehicles.uav.autopilot import ACCEPTED, DENIED, UNSUPPORTED, Autopilot, Outcome
+from vehicles.uav.autopilot import ACCEPTED, DENIED, TEMPORARILY_REJECTED, UNSUPPORTED, Autopilot, Outcome
+from vehicles.uav.flavour import Flavour, ModeRefusal
 from vehicles.uav.flight_mode import FlightMode
 from vehicles.uav.geo import LocalFrame
 from vehicles.uav.params import ParamError, ParameterTable
@@ -26,6 +27,7 @@ NAV_TAKEOFF = 22
 NAV_LAND = 21
 NAV_RETURN_TO_LAUNCH = 20
 DO_SET_MODE = 176
+DO_SET_STANDARD_MODE = 262
 DO_REPOSITION = 192
 DO_PAUSE_CONTINUE = 193
 DO_CHANGE_SPEED = 178
@@ -42,6 +44,7 @@ BATTERY_RESET = 42651  # ArduPilot's dialect (ardupilotmega.xml): p1 battery bit
 FRAME_GLOBAL, FRAME_GLOBAL_INT = 0, 5
 FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT = 3, 6
 MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+KILL_MAGIC = 21196  # COMPONENT_ARM_DISARM param2: disarm even in flight (MAVLink common.xml)
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,8 +67,11 @@ def whole(value: float) -> int | None:
 
 class CommandHandlers:
     def __init__(self, autopilot: Autopilot, frame: LocalFrame, params: ParameterTable,
-                 streams: telemetry.StreamSchedule, send_message_interval: Callable[[int], None]) -> None:
+                 streams: telemetry.StreamSchedule, send_message_interval: Callable[[int], None],
+                 flavour: Flavour, send_available_modes: Callable[[int], bool]) -> None:
         self.autopilot = autopilot
+        self.flavour = flavour
+        self._send_available_modes = send_available_modes
         self.frame = frame
         self.params = params
         self.streams = streams
@@ -76,6 +82,7 @@ class CommandHandlers:
             NAV_LAND: lambda c: (self.autopilot.land(), None),
             NAV_RETURN_TO_LAUNCH: lambda c: (self.autopilot.return_to_launch(), None),
             DO_SET_MODE: self._set_mode,
+            DO_SET_STANDARD_MODE: self._set_standard_mode,
             DO_REPOSITION: self._reposition,
             DO_PAUSE_CONTINUE: self._pause_continue,
             DO_CHANGE_SPEED: self._change_speed,
@@ -108,6 +115,9 @@ class CommandHandlers:
         if cmd.params[0] == 1:
             return self.autopilot.arm(), None
         if cmd.params[0] == 0:
+            if cmd.params[1] == KILL_MAGIC and self.autopilot.flying():
+                # The flight models have no free fall to simulate: a kill in the air is refused, and says so.
+                return Outcome(TEMPORARILY_REJECTED, "Kill refused in the air: free fall is not simulated; land first"), None
             return self.autopilot.disarm(), None
         return Outcome(DENIED, f"Arm/disarm: param1 must be 0 or 1, got {cmd.params[0]}"), None
 
@@ -127,14 +137,24 @@ class CommandHandlers:
         return self.autopilot.takeoff(alt_m), None
 
     def _set_mode(self, cmd: CommandRequest):
-        base, custom = whole(cmd.params[0]), whole(cmd.params[1])
+        """DO_SET_MODE: param2 (and for PX4 param3, the sub-mode) in the flavour's encoding."""
+        base = whole(cmd.params[0])
         if base is None or not base & MODE_FLAG_CUSTOM_MODE_ENABLED:
             return Outcome(DENIED, "Set mode: only custom modes (base_mode flag CUSTOM_MODE_ENABLED)"), None
-        try:
-            mode = FlightMode(custom)
-        except ValueError:
-            return Outcome(DENIED, f"Set mode: unknown custom mode {cmd.params[1]:g}"), None
-        return self.autopilot.set_mode(mode), None
+        return self.enter_mode(self.flavour.decode(self.flavour.pack(cmd.params[1], cmd.params[2]))), None
+
+    def _set_standard_mode(self, cmd: CommandRequest):
+        return self.enter_mode(self.flavour.decode_standard(whole(cmd.params[0]))), None
+
+    def enter_mode(self, wanted: FlightMode | ModeRefusal) -> Outcome:
+        if isinstance(wanted, ModeRefusal):
+            return Outcome(DENIED, wanted.reason)
+        autopilot = self.autopilot
+        if (autopilot.mode is FlightMode.STANDBY and autopilot.state.landed
+                and self.flavour.custom_mode(wanted) == self.flavour.custom_mode(FlightMode.STANDBY)):
+            # What the vehicle already shows on the ground (ArduCopter's GUIDED, PX4's Hold): nothing to change.
+            return Outcome(ACCEPTED)
+        return autopilot.set_mode(wanted)
 
     def _reposition(self, cmd: CommandRequest):
         state = self.autopilot.state
@@ -193,6 +213,11 @@ class CommandHandlers:
 
     def _request_message(self, cmd: CommandRequest):
         msg_id = whole(cmd.params[0])
+        if msg_id == telemetry.AVAILABLE_MODES:
+            index = whole(cmd.params[1]) if cmd.params[1] == cmd.params[1] else 0  # param2: mode index, 0 all
+            if index is None or not self._send_available_modes(index):
+                return Outcome(DENIED, f"Request message: no mode number {cmd.params[1]:g}"), None
+            return Outcome(ACCEPTED), None
         if msg_id is not None and (msg_id == telemetry.AUTOPILOT_VERSION or self.streams.supports(msg_id)):
             return Outcome(ACCEPTED), msg_id
         return Outcome(DENIED, f"Request message: {cmd.params[0]:g} is not available"), None

@@ -1,7 +1,7 @@
-"""The endpoint's flight modes, as a ground station sees them in HEARTBEAT.custom_mode.
+"""The autopilot's flight modes, inside the vehicle. On the wire each flavour (``vehicles.uav.flavour``) names
+and numbers them as its autopilot does; these values are the ``generic`` flavour's HEARTBEAT.custom_mode.
 
-The autopilot reports MAV_AUTOPILOT_GENERIC, so custom_mode is ours to define (it is not PX4's or ArduPilot's
-encoding). base_mode always carries CUSTOM_MODE_ENABLED, STABILIZE_ENABLED and GUIDED_ENABLED, AUTO_ENABLED in
+base_mode always carries CUSTOM_MODE_ENABLED, STABILIZE_ENABLED and GUIDED_ENABLED, AUTO_ENABLED in
 MISSION/RTL/LAND/TAKEOFF, and SAFETY_ARMED while armed.
 """
 
@@ -12,7 +12,7 @@ from enum import IntEnum
 
 class FlightMode(IntEnum):
     # Numbered from 10 so that a client assuming PX4's encoding (main modes 1-7 in DO_SET_MODE param2, as
-    # MAVSDK does for a generic autopilot) gets DENIED instead of a different mode.
+    # MAVSDK does for a generic autopilot) of a generic-flavour vehicle gets DENIED instead of a different mode.
     STANDBY = 10  # on the ground, waiting
     HOLD = 11  # hover where it is (pause, arrival, failsafe hold)
     GUIDED = 12  # following DO_REPOSITION / SET_POSITION_TARGET_* setpoints

@@ -1,10 +1,12 @@
 """The MAVLink 2 vehicle endpoint: one simulated drone as a ground station, an SDK or a companion sees it.
 
-It owns one UDP socket and speaks MAVLink 2 only (pymavlink's generated ``common`` dialect classes): it sends
+It owns one UDP socket and speaks MAVLink 2 only (pymavlink's generated ``development`` dialect classes: ``common``
+plus the standard-modes messages AVAILABLE_MODES, CURRENT_MODE, AVAILABLE_MODES_MONITOR): it sends
 HEARTBEAT and the telemetry streams (``vehicles.uav.telemetry``), answers the parameter protocol
 (``vehicles.uav.params``), COMMAND_LONG/COMMAND_INT with COMMAND_ACK (``vehicles.uav.commands``), the mission protocol
 (``vehicles.uav.mission_transfer``) and guided setpoints, and hands every decision to the
-:class:`~vehicles.uav.autopilot.Autopilot` (modes, latched stop, missions, failsafes).
+:class:`~vehicles.uav.autopilot.Autopilot` (modes, latched stop, missions, failsafes). Which autopilot it names in HEARTBEAT and how it numbers its modes
+is its flavour (``vehicles.uav.flavour``: px4 by default, ardupilot, generic).
 
 Addressing: it listens on ``listen`` (default 127.0.0.1:18570+sysid-1; port 0 picks a free one, read it back
 from :attr:`local_address`) and sends to the configured ground station (default 127.0.0.1:14550, as PX4 SITL
@@ -30,13 +32,14 @@ import socket
 from dataclasses import dataclass, field
 
 os.environ["MAVLINK20"] = "1"  # before pymavlink: the dialect classes speak MAVLink 2
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import development as mavlink  # noqa: E402
 
 from hrt.clock import Clock  # noqa: E402
 from vehicles.uav import telemetry  # noqa: E402
 from vehicles.uav.frame_packer import packers_for, send_frames  # noqa: E402
 from vehicles.uav.autopilot import ACCEPTED, FAILED, Autopilot, Outcome  # noqa: E402
 from vehicles.uav.commands import CommandHandlers, CommandRequest  # noqa: E402
+from vehicles.uav.flavour import AUTOPILOT_PX4, DEFAULT_FLAVOUR, PROPERTY_NOT_USER_SELECTABLE, Flavour, flavour_named  # noqa: E402
 from vehicles.uav.flight_mode import FlightMode  # noqa: E402
 from vehicles.uav.geo import GeoPoint, LocalFrame  # noqa: E402
 from vehicles.uav.mission_transfer import MissionTransfer  # noqa: E402
@@ -102,15 +105,17 @@ class MavlinkVehicleEndpoint:
         params: dict[str, float] | None = None,
         signing_key: bytes | None = None,
         name: str = "hrt-uav",
+        flavour: str | Flavour = DEFAULT_FLAVOUR,
     ) -> None:
         if not 1 <= sysid <= 255:
             raise ValueError(f"system id must be within 1..255, got {sysid}")
+        self.flavour = flavour_named(flavour) if isinstance(flavour, str) else flavour
         self.clock = clock
         self.sysid = sysid
         self.compid = compid
         self.name = name
         self.frame = LocalFrame(home)
-        self.params = ParameterTable(params)
+        self.params = ParameterTable(params, aliases=self.flavour.param_aliases)
         self.autopilot = Autopilot(vehicle, self.frame, self.params)
         self.gate = SignatureGate(signing_key)
         self.counters = EndpointCounters()
@@ -121,6 +126,7 @@ class MavlinkVehicleEndpoint:
         self._boot_s = clock.now_s()
         self._statustext_id = 0
         self._setpoint_complaint: str | None = None
+        self._shown_mode = self.flavour.custom_mode(FlightMode.STANDBY)
 
         listen = listen or ("127.0.0.1", default_listen_port(sysid))
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -162,7 +168,8 @@ class MavlinkVehicleEndpoint:
             "SET_POSITION_TARGET_GLOBAL_INT": self._on_position_target_global,
         }
         self.command_handlers = CommandHandlers(self.autopilot, self.frame, self.params, self.streams,
-                                                self._send_message_interval)
+                                                self._send_message_interval, self.flavour,
+                                                self._send_available_modes)
         if self.gate.enabled:
             log.info("%s sysid %d: MAVLink 2 signing on, unsigned commands are refused", name, sysid)
         else:
@@ -223,6 +230,7 @@ class MavlinkVehicleEndpoint:
             for seq in autopilot.take_reached():
                 self._tx.send(self._tx.mission_item_reached_encode(seq))
                 self._send_now(telemetry.MISSION_CURRENT)
+        self._report_mode_change()
         due = self.streams.due(now_s)
         if due:
             context = self._context()  # one snapshot for every message of this tick
@@ -372,12 +380,35 @@ class MavlinkVehicleEndpoint:
             mission_state = mavlink.MISSION_STATE_PAUSED
         else:
             mission_state = mavlink.MISSION_STATE_NOT_STARTED
+        flavour = self.flavour
         return telemetry.TelemetryContext(
             time_boot_ms=max(0, round((self.clock.now_s() - self._boot_s) * 1000)),
-            state=state, frame=self.frame, mode=ap.mode, system_status=system_status,
+            state=state, frame=self.frame, mode=ap.mode, autopilot=flavour.autopilot,
+            custom_mode=flavour.shown_as[ap.mode], standard_mode=flavour.standard_mode(ap.mode),
+            system_status=system_status,
             mission_seq=ap.mission_seq(), mission_total=total, mission_state=mission_state,
             comm_errors=self.counters.corrupt_frames,
         )
+
+    def _report_mode_change(self) -> None:
+        """CURRENT_MODE at once when the mode a ground station sees changes (the standard-modes protocol)."""
+        shown = self.flavour.shown_as[self.autopilot.mode]
+        if shown != self._shown_mode:
+            self._shown_mode = shown
+            self._send_now(telemetry.CURRENT_MODE)
+
+    def _send_available_modes(self, index: int) -> bool:
+        """AVAILABLE_MODES for mode ``index`` (1-based), or every mode for 0; False if there is no such mode."""
+        entries = self.flavour.entries
+        if not 0 <= index <= len(entries):
+            return False
+        for number, entry in enumerate(entries, start=1):
+            if index in (0, number):
+                properties = 0 if entry.user_selectable else PROPERTY_NOT_USER_SELECTABLE
+                self._tx.send(self._tx.available_modes_encode(len(entries), number, entry.standard_mode,
+                                                              entry.custom_mode, properties,
+                                                              entry.name.encode("ascii")))
+        return True
 
     def _send_now(self, msg_id: int) -> Outcome:
         if msg_id == telemetry.AUTOPILOT_VERSION:
@@ -454,12 +485,16 @@ class MavlinkVehicleEndpoint:
             self.statustext(notice.severity, notice.text)
         if then_send is not None:
             self._send_now(then_send)
+        self._report_mode_change()
 
     # -- handlers: modes, mission current, guided setpoints -------------------------------------------------------
 
     def _on_set_mode(self, msg) -> None:
-        cmd = CommandRequest(mavlink.MAV_CMD_DO_SET_MODE, (msg.base_mode, msg.custom_mode, 0.0, 0.0), 0.0, 0.0, 0.0, None,
-                       (msg.get_srcSystem(), msg.get_srcComponent()))
+        # SET_MODE carries custom_mode packed as in HEARTBEAT; DO_SET_MODE has PX4's main and sub mode apart
+        custom = msg.custom_mode
+        main, sub = (custom >> 16 & 0xFF, custom >> 24 & 0xFF) if self.flavour.autopilot == AUTOPILOT_PX4 else (custom, 0)
+        cmd = CommandRequest(mavlink.MAV_CMD_DO_SET_MODE, (msg.base_mode, main, sub, 0.0), 0.0, 0.0, 0.0, None,
+                             (msg.get_srcSystem(), msg.get_srcComponent()))
         self._run_command(cmd)
 
     def _on_mission_set_current(self, msg) -> None:

@@ -1,7 +1,8 @@
 """Waypoint missions: the items the vehicle accepts, their checks, and flying them.
 
-Supported items (MAV_CMD): NAV_WAYPOINT (param1 hold time s), NAV_TAKEOFF (z = altitude), NAV_LAND (lands at
-x/y, or where it is when x = y = 0), NAV_RETURN_TO_LAUNCH. Supported frames: GLOBAL / GLOBAL_INT (z above mean
+Supported items (MAV_CMD): NAV_WAYPOINT (param1 hold time s, param2 acceptance radius m when > 0), NAV_TAKEOFF
+(z = altitude), NAV_LAND (lands at x/y, or where it is when x = y = 0), NAV_RETURN_TO_LAUNCH, and DO_CHANGE_SPEED
+(param2 m/s for the items after it, -1 no change; any frame: MAVSDK sends it for a waypoint's speed). Supported frames: GLOBAL / GLOBAL_INT (z above mean
 sea level) and GLOBAL_RELATIVE_ALT / GLOBAL_RELATIVE_ALT_INT (z above home). Anything else is refused with the
 MAV_MISSION_RESULT a ground station shows (UNSUPPORTED_FRAME, UNSUPPORTED, INVALID_PARAM5_X for a point outside
 the fence radius, INVALID_PARAM7 for an altitude above the ceiling or below home).
@@ -24,8 +25,9 @@ NAV_WAYPOINT = 16
 NAV_RETURN_TO_LAUNCH = 20
 NAV_LAND = 21
 NAV_TAKEOFF = 22
+DO_CHANGE_SPEED = 178
 SUPPORTED_COMMANDS = {NAV_WAYPOINT: "NAV_WAYPOINT", NAV_RETURN_TO_LAUNCH: "NAV_RETURN_TO_LAUNCH",
-                      NAV_LAND: "NAV_LAND", NAV_TAKEOFF: "NAV_TAKEOFF"}
+                      NAV_LAND: "NAV_LAND", NAV_TAKEOFF: "NAV_TAKEOFF", DO_CHANGE_SPEED: "DO_CHANGE_SPEED"}
 
 # MAV_FRAME values
 FRAME_GLOBAL = 0
@@ -41,6 +43,7 @@ MISSION_ERROR = 1
 MISSION_UNSUPPORTED_FRAME = 2
 MISSION_UNSUPPORTED = 3
 MISSION_NO_SPACE = 4
+MISSION_INVALID_PARAM2 = 7
 MISSION_INVALID_PARAM5_X = 10
 MISSION_INVALID_PARAM7 = 12
 MISSION_INVALID_SEQUENCE = 13
@@ -99,6 +102,12 @@ def validate_item(item: MissionItem, frame: LocalFrame, params: ParameterTable) 
         raise MissionItemError(MISSION_UNSUPPORTED, f"{where}: command {item.command} not supported")
     if item.command == NAV_RETURN_TO_LAUNCH:
         return item_target(item, frame)
+    if item.command == DO_CHANGE_SPEED:
+        spec = params.spec("CRUISE_SPD_M_S")
+        if item.param2 != -1 and not spec.min <= item.param2 <= spec.max:  # NaN fails too
+            raise MissionItemError(MISSION_INVALID_PARAM2, f"{where}: speed {item.param2:g} m/s out of range "
+                                                           f"[{spec.min:g}, {spec.max:g}]")
+        return ItemTarget(None, None, 0.0)
     if item.frame not in ABSOLUTE_FRAMES | RELATIVE_FRAMES:
         raise MissionItemError(MISSION_UNSUPPORTED_FRAME, f"{where}: frame {item.frame} not supported")
     if not math.isfinite(item.z):
@@ -130,6 +139,7 @@ class MissionRunner:
         self._started_item: int | None = None
         self._hold_until_s: float | None = None
         self._land_phase = False
+        self._speed_m_s: float | None = None  # set by a DO_CHANGE_SPEED item
 
     def set_current(self, seq: int) -> None:
         if not 0 <= seq < len(self.items):
@@ -148,6 +158,10 @@ class MissionRunner:
         if self.finished:
             return []
         item = self.items[self.current]
+        if item.command == DO_CHANGE_SPEED:
+            if item.param2 != -1:
+                self._speed_m_s = item.param2
+            return self._advance()
         target = item_target(item, self.frame)
         if self._started_item != self.current:
             self._start(item, target, vehicle, state)
@@ -159,6 +173,9 @@ class MissionRunner:
             return []
         if not self._reached(item, target, state, now_s):
             return []
+        return self._advance()
+
+    def _advance(self) -> list[int]:
         reached = self.current
         self.current += 1
         if self.current >= len(self.items):
@@ -169,7 +186,7 @@ class MissionRunner:
         return [reached]
 
     def _start(self, item: MissionItem, target: ItemTarget, vehicle: SimulatedVehicle, state: VehicleState) -> None:
-        speed = self.params["CRUISE_SPD_M_S"]
+        speed = self.params["CRUISE_SPD_M_S"] if self._speed_m_s is None else self._speed_m_s
         self._land_phase = False
         if item.command == NAV_TAKEOFF:
             if state.landed:
@@ -189,6 +206,8 @@ class MissionRunner:
 
     def _reached(self, item: MissionItem, target: ItemTarget, state: VehicleState, now_s: float) -> bool:
         radius_m = self.params["NAV_ACC_RAD_M"]
+        if item.command == NAV_WAYPOINT and math.isfinite(item.param2) and item.param2 > 0:
+            radius_m = item.param2
         if item.command == NAV_TAKEOFF:
             return abs(state.rel_alt_m - target.alt_m) < radius_m
         if item.command == NAV_WAYPOINT:

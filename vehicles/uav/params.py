@@ -5,6 +5,9 @@ This is the table the MAVLink parameter protocol serves (PARAM_REQUEST_LIST / PA
 (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST), as ArduPilot does. A set with the wrong MAV_PARAM_TYPE, a value
 outside the range, a non-integer value for an integer parameter, or an unknown name is refused: the value
 stays as it was and the caller gets the reason to show.
+
+Aliases are the names an emulated autopilot's tools look for (PX4's MIS_TAKEOFF_ALT for TKOFF_ALT_M, as MAVSDK
+sets it): listed after the own parameters, in the same units and range, reading and writing the same value.
 """
 
 from __future__ import annotations
@@ -57,11 +60,17 @@ class ParamError(ValueError):
 class ParameterTable:
     """Current values of :data:`PARAM_SPECS`, in a stable order (the index of PARAM_VALUE)."""
 
-    def __init__(self, overrides: dict[str, float] | None = None) -> None:
+    def __init__(self, overrides: dict[str, float] | None = None, aliases: dict[str, str] | None = None) -> None:
         self._specs = {spec.name: spec for spec in PARAM_SPECS}
         self._names = [spec.name for spec in PARAM_SPECS]
         self._values = {spec.name: float(spec.default) for spec in PARAM_SPECS}
         self.values = MappingProxyType(self._values)  # read-only live view: a C-level lookup for hot paths
+        self._alias_of: dict[str, str] = {}
+        for alias, name in (aliases or {}).items():
+            if name not in self._specs or alias in self._specs or len(alias) > 16:
+                raise ValueError(f"parameter alias {alias!r} -> {name!r} is not valid")
+            self._alias_of[alias] = name
+            self._names.append(alias)
         for name, value in (overrides or {}).items():
             spec = self.spec(name)
             self.set(name, float(value), spec.type)
@@ -70,7 +79,7 @@ class ParameterTable:
         return len(self._names)
 
     def __getitem__(self, name: str) -> float:
-        return self._values[name]
+        return self._values[self._alias_of.get(name, name)]
 
     def names(self) -> list[str]:
         return list(self._names)
@@ -84,10 +93,16 @@ class ParameterTable:
         return self._names[index]
 
     def spec(self, name: str) -> ParamSpec:
+        """The spec of ``name`` (an alias gets its parameter's spec, renamed)."""
         try:
             return self._specs[name]
         except KeyError:
-            raise ParamError(f"unknown parameter {name!r}") from None
+            pass
+        own = self._alias_of.get(name)
+        if own is None:
+            raise ParamError(f"unknown parameter {name!r}")
+        spec = self._specs[own]
+        return ParamSpec(name, spec.type, spec.default, spec.min, spec.max, f"{spec.description} (as {own})")
 
     def set(self, name: str, value: float, param_type: int) -> float:
         """Set ``name`` to ``value`` sent as ``param_type``; returns the new value or raises ParamError."""
@@ -100,5 +115,6 @@ class ParameterTable:
             raise ParamError(f"{name}: {value} is not an integer")
         if not spec.min <= value <= spec.max:
             raise ParamError(f"{name}: {value:g} out of range [{spec.min:g}, {spec.max:g}]")
-        self._values[name] = float(value)
-        return self._values[name]
+        own = self._alias_of.get(name, name)
+        self._values[own] = float(value)
+        return self._values[own]

@@ -3,7 +3,10 @@
 Rates are per message id and set at run time with MAV_CMD_SET_MESSAGE_INTERVAL (interval in microseconds;
 0 restores the default, -1 stops the stream). Defaults (Hz): HEARTBEAT 1, GLOBAL_POSITION_INT 5, ATTITUDE 10,
 SYS_STATUS 1, BATTERY_STATUS 1, EXTENDED_SYS_STATE 1, MISSION_CURRENT 1, HOME_POSITION 0.2,
-LOCAL_POSITION_NED off. Due times are in mission time (the Clock port), so a lockstep run is exact.
+LOCAL_POSITION_NED off, CURRENT_MODE 1 (and on every change, sent by the endpoint), AVAILABLE_MODES_MONITOR 0.2
+(MAVLink's standard-modes microservice: a ground station that sees it knows AVAILABLE_MODES can be requested).
+Due times are in mission time (the Clock port), so a lockstep run is exact. HEARTBEAT's ``autopilot`` and
+``custom_mode`` are the flavour's (``vehicles.uav.flavour``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,9 @@ BATTERY_STATUS = 147
 AUTOPILOT_VERSION = 148
 HOME_POSITION = 242
 EXTENDED_SYS_STATE = 245
+AVAILABLE_MODES = 435  # sent on request only (it carries a name: char[], which the fast packer leaves to pymavlink)
+CURRENT_MODE = 436
+AVAILABLE_MODES_MONITOR = 437
 
 DEFAULT_RATES_HZ: dict[int, float] = {
     HEARTBEAT: 1.0,
@@ -36,11 +42,12 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     MISSION_CURRENT: 1.0,
     HOME_POSITION: 0.2,
     LOCAL_POSITION_NED: 0.0,
+    CURRENT_MODE: 1.0,
+    AVAILABLE_MODES_MONITOR: 0.2,
 }
 
 # MAV_* constants used in the messages (values from the MAVLink common dialect)
 MAV_TYPE_QUADROTOR = 2
-MAV_AUTOPILOT_GENERIC = 0
 MODE_FLAG_SAFETY_ARMED = 128
 MODE_FLAG_STABILIZE_ENABLED = 16
 MODE_FLAG_GUIDED_ENABLED = 8
@@ -118,6 +125,9 @@ class TelemetryContext(NamedTuple):
     state: VehicleState
     frame: LocalFrame
     mode: FlightMode
+    autopilot: int  # MAV_AUTOPILOT of the flavour
+    custom_mode: int  # the mode in the flavour's encoding
+    standard_mode: int  # MAV_STANDARD_MODE
     system_status: int
     mission_seq: int
     mission_total: int
@@ -148,7 +158,7 @@ def landed_state(state: VehicleState, mode: FlightMode) -> int:
 # take the encoder's defaults). The endpoint packs them with vehicles.uav.frame_packer, or with pymavlink.
 
 def _heartbeat(ctx: TelemetryContext) -> tuple:
-    return (MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_GENERIC, base_mode(ctx.mode, ctx.state.armed), int(ctx.mode),
+    return (MAV_TYPE_QUADROTOR, ctx.autopilot, base_mode(ctx.mode, ctx.state.armed), ctx.custom_mode,
             ctx.system_status, 3)
 
 
@@ -203,6 +213,14 @@ def _mission_current(ctx: TelemetryContext) -> tuple:
     return (ctx.mission_seq, ctx.mission_total, ctx.mission_state, 1 if ctx.mode is FlightMode.MISSION else 0)
 
 
+def _current_mode(ctx: TelemetryContext) -> tuple:
+    return (ctx.standard_mode, ctx.custom_mode, ctx.custom_mode)
+
+
+def _available_modes_monitor(ctx: TelemetryContext) -> tuple:
+    return (0,)  # the set of modes never changes while the vehicle runs
+
+
 FIELDS = {
     HEARTBEAT: _heartbeat,
     GLOBAL_POSITION_INT: _global_position_int,
@@ -213,6 +231,8 @@ FIELDS = {
     HOME_POSITION: _home_position,
     EXTENDED_SYS_STATE: _extended_sys_state,
     MISSION_CURRENT: _mission_current,
+    CURRENT_MODE: _current_mode,
+    AVAILABLE_MODES_MONITOR: _available_modes_monitor,
 }
 _ENCODERS = {
     HEARTBEAT: "heartbeat_encode",
@@ -224,6 +244,8 @@ _ENCODERS = {
     HOME_POSITION: "home_position_encode",
     EXTENDED_SYS_STATE: "extended_sys_state_encode",
     MISSION_CURRENT: "mission_current_encode",
+    CURRENT_MODE: "current_mode_encode",
+    AVAILABLE_MODES_MONITOR: "available_modes_monitor_encode",
 }
 
 
