@@ -10,6 +10,7 @@ Only the plain mission type is kept; fence and rally transfers get MAV_MISSION_U
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -108,7 +109,7 @@ class MissionTransfer:
         self._on_item(msg, msg.x, msg.y, now_s)
 
     def _on_item_float(self, msg, now_s: float) -> None:
-        self._on_item(msg, round(msg.x * 1e7), round(msg.y * 1e7), now_s)
+        self._on_item(msg, _deg_e7(msg.x), _deg_e7(msg.y), now_s)
 
     def _on_item(self, msg, x: int, y: int, now_s: float) -> None:
         upload = self._upload
@@ -193,3 +194,8 @@ class MissionTransfer:
 
     def _ack(self, partner: tuple[int, int], result: int, mission_type: int = MISSION_TYPE_MISSION) -> None:
         self.mav.send(self.mav.mission_ack_encode(partner[0], partner[1], result, mission_type))
+
+
+def _deg_e7(degrees: float) -> int:
+    """Legacy MISSION_ITEM's float degrees as degE7; NaN or infinite becomes a value the checks refuse (out of range)."""
+    return round(degrees * 1e7) if math.isfinite(degrees) else 2**31
