@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: run test bench clean
+.PHONY: run test test-interop bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,13 @@ run: $(STAMP)
 
 test: $(TEST_STAMP)
 	$(BIN)/python -m pytest
+
+# MAVProxy as a second ground station (tests marked interop). Without its optional GUI and map dependencies
+# (which pull about 1 GB: opencv, vtk, wxPython): MAVProxy's console needs only these few MB.
+test-interop: $(TEST_STAMP)
+	$(BIN)/python -m pip install --quiet --no-deps 'mavproxy>=1.8.70'
+	$(BIN)/python -m pip install --quiet 'pyserial>=3.0' 'defusedxml>=0.7.1' 'pynmeagps>=1.0'
+	$(BIN)/python -m pytest -m interop
 
 bench: $(STAMP)
 	@for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
