@@ -1,0 +1,83 @@
+"""What every process of a live mission does the same way: open its bus and its presence, build its clock.
+
+A node opens one Zenoh session from the shared flags (:mod:`comms.zenoh_config`), puts a
+:class:`~comms.zenoh_bus.ZenohBus` over it with the envelope codec of every message type, announces itself by a
+liveliness token (``alive/<id>``), and watches the others. Mission time is not known when a node starts: its
+clock is a :class:`MissionClock` that reads 0 until the world service says when mission time began
+(:class:`hrt.messages.MissionStart`), then the shared :class:`hrt.clock.WallClock` of that epoch and speed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+from contextlib import contextmanager
+from typing import Iterator
+
+from comms.presence import Presence
+from comms.zenoh_bus import ZenohBus
+from comms.zenoh_config import config_from_args
+from hrt.clock import Clock, LockstepClock, WallClock
+from hrt.envelope import EnvelopeCodec
+from hrt.messages import MESSAGE_TYPES, MissionStart
+
+log = logging.getLogger("hrt.node")
+
+
+class MissionClock:
+    """The Clock port of a node: 0 until :meth:`start`, then mission time from the shared epoch and speed."""
+
+    def __init__(self) -> None:
+        self._clock: Clock = LockstepClock()
+        self.speed = 1.0
+        self.started = False
+
+    def start(self, start: MissionStart) -> None:
+        self._clock = WallClock(start.speed, start.epoch_unix_s)
+        self.speed = start.speed
+        self.started = True
+
+    def now_s(self) -> float:
+        return self._clock.now_s()
+
+    def sleep_until(self, t_s: float) -> None:
+        self._clock.sleep_until(t_s)
+
+
+def codec() -> EnvelopeCodec:
+    return EnvelopeCodec(MESSAGE_TYPES)
+
+
+@contextmanager
+def open_node(args: argparse.Namespace, node_id: str, clock: Clock) -> Iterator[tuple[ZenohBus, Presence]]:
+    """The node's bus and presence (closed, in that order, on leaving)."""
+    bus = ZenohBus.open(config_from_args(args), args.mission, codec(), node_id, clock,
+                        log=logging.getLogger(f"hrt.bus.{node_id}"))
+    try:
+        presence = Presence(bus.session, args.mission, bus=bus)
+        try:
+            yield bus, presence
+        finally:
+            presence.close()
+    finally:
+        bus.close()
+
+
+class StopFlag:
+    """Set by SIGTERM or SIGINT (or by the caller): the node loop ends cleanly at its next pump."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+
+    def install(self) -> "StopFlag":
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: self._event.set())
+        return self
+
+    def set(self) -> None:
+        self._event.set()
+
+    def __call__(self) -> bool:
+        return self._event.is_set()

@@ -1,0 +1,169 @@
+"""``hrt robot``: one robot of a live mission, its brain in this process.
+
+``--body kinematic`` (default): the experiment's kinematic model in this process (vehicles/ugv), advanced by
+the mission clock. ``--body mavlink:udp:HOST:PORT``: an observer flown through MAVLink: the node listens on
+HOST:PORT for its drone (an ``hrt uav`` whose ``--gcs`` points there, or any MAVLink 2 vehicle) and flies it
+through :class:`comms.mavlink_body.MavlinkBody`, the mission origin given by ``--origin LAT,LON,ALT``.
+
+The node asks the world service for the mission constants and its team, waits for mission time to start, then
+runs until the world says the mission is over (or SIGTERM/SIGINT), leaving its body holding.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "run one robot (carrier, supplier or observer) of a live mission"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from hrt.commands.world import add_live_arguments
+
+    parser.add_argument("--id", required=True, dest="robot_id", help="robot id in the scenario's team (c000, s000, o000 ...)")
+    parser.add_argument("--kind", choices=("carrier", "supplier", "observer"), default=None,
+                        help="its kind (checked against the scenario's team; default: from the id)")
+    parser.add_argument("--body", default="kinematic", metavar="kinematic|mavlink:udp:HOST:PORT",
+                        help="what it moves (default: kinematic)")
+    parser.add_argument("--origin", default=None, metavar="LAT,LON,ALT",
+                        help="mission origin for a MAVLink body (default: hrt uav's default home)")
+    parser.add_argument("--timeout", type=float, default=30.0, metavar="S",
+                        help="real seconds to wait for the world service and for mission start (default 30)")
+    add_live_arguments(parser)
+
+
+def parse_body(text: str) -> tuple[str, tuple[str, int] | None]:
+    from hrt.errors import UserInputError
+
+    if text == "kinematic":
+        return "kinematic", None
+    if text.startswith("mavlink:"):
+        rest = text[len("mavlink:"):]
+        scheme, _, address = rest.partition(":")
+        host, _, port = address.rpartition(":")
+        if scheme == "udp" and host and port.isdigit() and 0 < int(port) < 65536:
+            return "mavlink", (host, int(port))
+    raise UserInputError(f"--body {text!r}: expected 'kinematic' or 'mavlink:udp:HOST:PORT'")
+
+
+def parse_origin(text: str | None):
+    from comms.mavlink_companion import GeoPosition
+    from hrt.errors import UserInputError
+    from vehicles.uav.command import DEFAULT_ALT_M, DEFAULT_LAT_DEG, DEFAULT_LON_DEG
+
+    if text is None:
+        return GeoPosition(DEFAULT_LAT_DEG, DEFAULT_LON_DEG, DEFAULT_ALT_M)
+    try:
+        lat, lon, alt = (float(p) for p in text.split(","))
+    except ValueError:
+        raise UserInputError(f"--origin {text!r}: expected LAT,LON,ALT in degrees and metres") from None
+    if not (-90 < lat < 90 and -180 <= lon <= 180):
+        raise UserInputError(f"--origin {text!r}: latitude or longitude out of range")
+    return GeoPosition(lat, lon, alt)
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+    import sys
+
+    from comms.live_node import MissionClock, StopFlag, open_node
+    from hrt import keys
+    from hrt.clock import WallClock
+    from hrt.commands.world import zenoh_defaults
+    from hrt.crew import beliefs_for, roster_index
+    from hrt.errors import UserInputError
+    from hrt.keys import check_chunk
+    from hrt.messages import MissionStart, TeamAssignment
+    from hrt.robot_node import RobotNode
+    from hrt.scenario import load_scenario
+    from hrt.world_client import BusWorld, WorldUnreachable
+
+    logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    zenoh_defaults(args)
+    scenario = load_scenario(args.scenario)
+    try:
+        check_chunk(args.robot_id, "robot id")
+        index, kind = roster_index(scenario, args.robot_id)
+    except ValueError as exc:
+        raise UserInputError(str(exc)) from None
+    if args.kind is not None and args.kind != kind.value:
+        raise UserInputError(f"--kind {args.kind}: robot {args.robot_id} is a {kind.value} in scenario {scenario.name!r}")
+    body_kind, address = parse_body(args.body)
+    if body_kind == "mavlink" and kind.value != "observer":
+        raise UserInputError(f"--body {args.body}: only observers fly; {args.robot_id} is a {kind.value}")
+    origin = parse_origin(args.origin) if body_kind == "mavlink" else None
+    if not args.timeout > 0:
+        raise UserInputError(f"--timeout must be > 0, got {args.timeout}")
+    stop = StopFlag().install()
+    clock = MissionClock()
+    real = WallClock(1.0)
+    with open_node(args, args.robot_id, clock) as (bus, presence):
+        seen: dict[str, bool] = {}
+        presence.watch(lambda node, alive: seen.__setitem__(node, alive))
+        settle = real.now_s() + 0.3
+        while real.now_s() < settle:  # the watch's history tells who is there already
+            bus.pump(timeout_s=0.05)
+        if seen.get(args.robot_id):
+            raise UserInputError(f"robot id {args.robot_id!r} is already in use in mission {args.mission!r}")
+        presence.announce(args.robot_id)
+        try:
+            world = BusWorld(bus, args.robot_id, timeout_s=1.0, attempts=max(1, int(args.timeout)))
+        except WorldUnreachable as exc:
+            raise UserInputError(f"{exc}; is `hrt world` running in mission {args.mission!r}?") from None
+        start = assignment = None
+        deadline = real.now_s() + args.timeout
+        while (start is None or assignment is None) and not stop():
+            if real.now_s() > deadline:
+                raise UserInputError(f"mission {args.mission!r} did not start within {args.timeout:g} s")
+            if assignment is None:
+                reply = bus.request(keys.ASSIGNMENT, _assignment_request(args.robot_id), 1.0)
+                assignment = reply if isinstance(reply, TeamAssignment) else None
+            reply = bus.request(keys.WORLD_START, _assignment_request(args.robot_id), 1.0)
+            start = reply if isinstance(reply, MissionStart) else None
+            if start is None:
+                bus.pump(timeout_s=0.1)
+        if stop():
+            return 0
+        clock.start(start)
+        beliefs = beliefs_for(scenario, index)
+        advance = None
+        if body_kind == "kinematic":
+            from vehicles.ugv.kinematic import KinematicBody
+
+            body = KinematicBody(args.robot_id, kind, float(beliefs.berth_xy[0]), float(beliefs.berth_xy[1]),
+                                 beliefs.energy_per_m, clock, physics_dt_s=scenario.simulation.physics_dt_s)
+            advance = body.advance_to
+            closer = None
+        else:
+            body, closer = _mavlink_body(args, address, origin, clock)
+        node = RobotNode(bus, scenario, args.robot_id, body, clock, world, assignment, advance_body=advance)
+        presence.watch(lambda n, alive: node.world_present(alive) if n == "world" else None)
+        ended = []
+        bus.subscribe(keys.WORLD_END, lambda key, end: ended.append(end))
+        print(f"hrt robot {args.robot_id}: {kind.value} in team {node.brain.beliefs.team!r}, body {args.body}",
+              file=sys.stderr, flush=True)
+        try:
+            node.run(until_s=float("inf"), should_stop=lambda: stop() or bool(ended))
+        finally:
+            node.stop_safely()
+            bus.pump(timeout_s=0.05)
+            node.close()
+            if closer is not None:
+                closer()
+    return 0
+
+
+def _assignment_request(robot_id: str):
+    from hrt.messages import ConstantsRequest
+
+    return ConstantsRequest(robot_id)
+
+
+def _mavlink_body(args, address, origin, clock):
+    from comms.mavlink_body import MavlinkBody
+    from comms.mavlink_companion import MavlinkCompanion
+
+    host, port = address
+    companion = MavlinkCompanion(f"udpin:{host}:{port}", clock)
+    body = MavlinkBody(companion, args.robot_id, origin=origin, cruise_alt_m=10.0)
+    body.arrival_tolerance_m = 1.0  # a hovering drone wanders by decimetres; the berth rule needs a margin
+    return body, companion.close

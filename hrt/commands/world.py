@@ -1,0 +1,144 @@
+"""``hrt world``: the world service of a live mission (ground truth, sensing, rules, markets, score, log).
+
+It serves the scenario's world on the mission's bus (see :mod:`hrt.world_service`), waits until the robots it
+is told to expect are present (``--expect``), starts mission time (``world/start``: the epoch and speed every
+node builds its clock from), runs for the scenario's duration (or ``--duration``), then publishes
+``world/end`` with the final score and writes ``results.json`` beside the log. ``--resume LOG`` rebuilds the
+state of a killed service from its log and goes on with the same epoch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+HELP = "run the world service of a live mission (ground truth, sensing, rules, score, mission log)"
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+def positive(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text}")
+        return value
+    return parse
+
+
+def add_live_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags every live node shares: Zenoh's, the scenario and seed, the speed of mission time."""
+    from comms.zenoh_config import add_zenoh_arguments
+
+    parser.add_argument("--scenario", default="default", help="packaged scenario name or .toml file (default: default)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the victims' layout (default 0)")
+    add_zenoh_arguments(parser, default_mode="client")
+
+
+def zenoh_defaults(args: argparse.Namespace) -> None:
+    """A node given no endpoint and no config file connects to the launcher's default router."""
+    if args.mode == "client" and not args.connect and not getattr(args, "zenoh_config", None):
+        args.connect = [DEFAULT_ENDPOINT]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_live_arguments(parser)
+    parser.add_argument("--speed", type=positive("--speed"), default=1.0, help="mission time runs K times faster than real time")
+    parser.add_argument("--duration", type=positive("--duration"), default=None, metavar="S",
+                        help="mission seconds (default: the scenario's)")
+    parser.add_argument("--log", type=Path, default=Path("mission.log"), help="mission log file (JSON Lines, appended)")
+    parser.add_argument("--resume", type=Path, default=None, metavar="LOG", help="rebuild the state from this log and go on")
+    parser.add_argument("--expect", type=int, default=None, metavar="N",
+                        help="wait until N robots of the team are present before mission time starts (default: all)")
+    parser.add_argument("--start-timeout", type=positive("--start-timeout"), default=60.0, metavar="S",
+                        help="real seconds to wait for them (default 60)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+    import sys
+
+    import msgspec
+
+    from comms.live_node import MissionClock, StopFlag, open_node
+    from hrt import keys
+    from hrt.clock import WallClock
+    from hrt.errors import UserInputError
+    from hrt.mission_log import MissionLog, read_log
+    from hrt.scenario import load_scenario
+    from hrt.world_service import WorldService
+
+    logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    zenoh_defaults(args)
+    if args.seed < 0:
+        raise UserInputError(f"--seed must be >= 0, got {args.seed}")
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        scenario = scenario.with_duration(args.duration)
+    events = []
+    if args.resume is not None:
+        if not args.resume.is_file():
+            raise UserInputError(f"--resume: no log file {str(args.resume)!r}")
+        read = read_log(args.resume)
+        events = read.events
+        if not any(e.event == "mission_start" for e in events):
+            raise UserInputError(f"--resume: {str(args.resume)!r} has no mission_start event: not a mission log")
+        args.log = args.resume
+    expect = scenario.team_size if args.expect is None else args.expect
+    if not 0 <= expect <= scenario.team_size:
+        raise UserInputError(f"--expect must be within 0..{scenario.team_size} (the team), got {expect}")
+    stop = StopFlag().install()
+    clock = MissionClock()
+    real = WallClock(1.0)
+    with open_node(args, "world", clock) as (bus, presence):
+        log = MissionLog(args.log, real)
+        service = WorldService(bus, scenario, args.seed, args.mission, clock, log)
+        presence.watch(service.robot_present)
+        presence.announce("world")
+        if events:
+            service.resume(events)
+            start = service.start
+            if start.scenario != scenario.name or start.seed != args.seed:
+                raise UserInputError(f"--resume: the log is of scenario {start.scenario!r} seed {start.seed}, "
+                                     f"not {scenario.name!r} seed {args.seed}")
+            clock.start(start)
+            service.begin(start.epoch_unix_s, start.speed)
+        else:
+            deadline = real.now_s() + args.start_timeout
+            while len(service.alive) < expect and not stop():
+                if real.now_s() > deadline:
+                    print(f"hrt world: only {len(service.alive)} of {expect} robots came within "
+                          f"{args.start_timeout:g} s; starting anyway", file=sys.stderr)
+                    break
+                bus.pump(timeout_s=0.05)
+            epoch = WallClock(args.speed)  # now is mission time zero
+            start = service.begin(epoch.epoch_unix_s, args.speed)
+            clock.start(start)
+        print(f"hrt world: mission {args.mission!r} started ({scenario.name}, seed {args.seed}, "
+              f"{args.speed:g}x, {scenario.simulation.duration_s:g} s)", file=sys.stderr, flush=True)
+        duration = scenario.simulation.duration_s
+        period_real_s = scenario.simulation.decision_dt_s / args.speed / 4
+        republish_s = -1.0
+        while not stop() and clock.now_s() < duration:
+            service.step()
+            if clock.now_s() - republish_s >= 1.0:  # late joiners learn when time began and who is in which team
+                republish_s = clock.now_s()
+                bus.publish(keys.WORLD_START, start)
+                bus.publish(keys.ASSIGNMENT, service.assignment)
+            bus.pump(timeout_s=period_real_s)
+        end = service.end("interrupted" if stop() else "duration reached")
+        for _ in range(3):  # let the end reach everyone (a lost message would leave a robot running)
+            bus.pump(timeout_s=0.05)
+            bus.publish(keys.WORLD_END, end)
+        results = {"mission": args.mission, "scenario": scenario.name, "seed": args.seed, "speed": args.speed,
+                   "duration_s": round(end.stamp_s, 3), "end": end.reason, **msgspec.to_builtins(end.score)}
+        out = args.log.with_name("world_results.json")
+        out.write_text(msgspec.json.format(msgspec.json.encode(results)).decode() + "\n")
+        service.close()
+    print(f"hrt world: mission over ({end.reason}): {end.score.rescued} of {end.score.victims} rescued",
+          file=sys.stderr, flush=True)
+    return 0
