@@ -18,6 +18,9 @@ from hrt.metrics import Summary, TrialResult, summarise
 from hrt.runner import run_trial
 from hrt.scenario import Scenario
 
+# A paper trial costs about 0.2 s of one core: ten thousand trials of a scenario are hours of work already.
+MAX_TRIALS = 10_000
+
 
 @dataclass(frozen=True)
 class ExperimentResult:
@@ -31,6 +34,12 @@ class ExperimentResult:
 
     def summary(self, name: str, metric: str) -> Summary:
         return summarise([getattr(r, metric) for r in self.of(name)])
+
+    def pooled_energy_per_rescued(self, name: str) -> float:
+        """Total energy over total rescued of a scenario's trials: no trial is left out (inf if none rescued)."""
+        trials = self.of(name)
+        rescued = sum(r.rescued for r in trials)
+        return sum(r.energy_percent for r in trials) / rescued if rescued else float("inf")
 
 
 def _run_job(job: tuple[int, Scenario, int, int]) -> tuple[int, TrialResult]:
@@ -51,19 +60,24 @@ def run_experiment(
 ) -> ExperimentResult:
     if trials < 1:
         raise UserInputError(f"--trials must be at least 1, got {trials}")
+    if trials > MAX_TRIALS:
+        raise UserInputError(f"--trials must be at most {MAX_TRIALS}, got {trials}")
+    if seed < 0:
+        raise UserInputError(f"--seed must be >= 0 (numpy seeds are non-negative), got {seed}")
     if not scenarios:
         raise UserInputError("no scenario to run")
     names = [s.name for s in scenarios]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise UserInputError(f"scenario {duplicates[0]!r} given twice")
-    jobs = [
+    count = len(scenarios) * trials
+    jobs = (
         (order, scenario, seed + trial, trial)
         for order, (scenario, trial) in enumerate((s, t) for s in scenarios for t in range(trials))
-    ]
+    )
     workers = default_workers() if workers is None else max(1, workers)
-    slots: list[TrialResult | None] = [None] * len(jobs)
-    if workers == 1 or len(jobs) == 1:
+    slots: list[TrialResult | None] = [None] * count
+    if workers == 1 or count == 1:
         for job in jobs:
             order, result = _run_job(job)
             slots[order] = result
@@ -71,7 +85,7 @@ def run_experiment(
                 on_trial_done(result)
     else:
         context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-        with context.Pool(min(workers, len(jobs))) as pool:
+        with context.Pool(min(workers, count)) as pool:
             for order, result in pool.imap_unordered(_run_job, jobs):
                 slots[order] = result
                 if on_trial_done:

@@ -28,8 +28,9 @@ import numpy as np
 from hrt.body import BodyMode, BodyState
 from hrt.capabilities import RobotKind
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNegative = Annotated[float, msgspec.Meta(ge=0)]
+# Finite only: the upper bound refuses inf, and the comparisons refuse nan.
+Positive = Annotated[float, msgspec.Meta(gt=0, le=1e12)]
+NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
 
 MODE_CODES = {mode: code for code, mode in enumerate(BodyMode)}
 MODES = list(BodyMode)

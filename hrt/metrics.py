@@ -27,7 +27,7 @@ class TrialResult(msgspec.Struct, frozen=True):
 
 
 class Summary(msgspec.Struct, frozen=True):
-    n: int
+    n: int  # the trials with a finite value (energy per rescued has none for a trial that rescued nobody)
     mean: float
     std: float  # sample standard deviation (0 for one trial)
     minimum: float
@@ -42,6 +42,6 @@ class Summary(msgspec.Struct, frozen=True):
 def summarise(values: list[float]) -> Summary:
     finite = [float(v) for v in values if math.isfinite(v)]
     if not finite:
-        return Summary(len(values), math.nan, math.nan, math.nan, math.nan)
+        return Summary(0, math.nan, math.nan, math.nan, math.nan)
     std = statistics.stdev(finite) if len(finite) > 1 else 0.0
     return Summary(len(finite), statistics.fmean(finite), std, min(finite), max(finite))

@@ -32,7 +32,7 @@ from hrt.capabilities import (
     parse_kind,
 )
 from hrt.errors import UserInputError
-from hrt.theory import Mission, expected_round_time
+from hrt.theory import MAX_TEAM_SIZE, Mission, expected_round_time
 
 PAPER_KINDS = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
 
@@ -159,6 +159,9 @@ def _teams(data: Mapping[str, Any]) -> tuple[int, dict[str, dict[RobotKind, int]
     m = int(_number(table["m"], "teams.m", whole=True))
     if m < 1:
         raise UserInputError(f"teams.m: a team with no robots (3m = {3 * m}); m must be >= 1")
+    if 3 * m > MAX_TEAM_SIZE:
+        raise UserInputError(f"teams.m: must be at most {MAX_TEAM_SIZE // 3} (3m robots, every composition of them "
+                             f"is searched), got {m}")
     teams: dict[str, dict[RobotKind, int]] = {}
     for label, kinds in COMBINATIONS.items():
         entry = _table(table, label, "teams")

@@ -25,6 +25,7 @@ the field.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -39,14 +40,17 @@ from hrt.errors import UserInputError
 from hrt.kinematics import KindSpec
 from hrt.world import WorldSpec, berth_positions
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNegative = Annotated[float, msgspec.Meta(ge=0)]
+Positive = Annotated[float, msgspec.Meta(gt=0, le=1e12)]
+NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
 
 PAPER_SCENARIOS = ("6C", "6O", "3C3O-NC", "3C3O-C")
+# A trial is stepped in Python; past a day of mission time or ten million physics steps it would run for hours.
+MAX_DURATION_S = 86_400.0
+MAX_PHYSICS_STEPS = 10_000_000
 
 
 class SimulationSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    duration_s: Positive = 300.0  # the paper's five minutes
+    duration_s: Annotated[float, msgspec.Meta(gt=0, le=MAX_DURATION_S)] = 300.0  # the paper's five minutes
     physics_dt_s: Positive = 0.1  # 10 Hz, the rate of the authors' scene (3000 frames in 300 s)
     decision_dt_s: Positive = 0.5  # the needs tree ticks at 2 Hz
     safety_distance_m: NonNegative = 1.5
@@ -110,8 +114,31 @@ class Scenario:
         return spec.energy_per_step_percent / 100.0 / self.robots.moving_step_m
 
     def with_duration(self, duration_s: float) -> "Scenario":
+        """The same scenario for ``duration_s`` of mission time (UserInputError when not in (0, one day])."""
+        if not (math.isfinite(duration_s) and 0 < duration_s <= MAX_DURATION_S):
+            raise UserInputError(f"--duration must be a number of seconds in (0, {MAX_DURATION_S:g}], got {duration_s:g}")
         sim = msgspec.structs.replace(self.simulation, duration_s=duration_s)
+        check_simulation(sim, f"scenario {self.name}")
         return Scenario(**{**self.__dict__, "simulation": sim})
+
+
+def check_simulation(sim: SimulationSpec, where: str) -> None:
+    steps = sim.duration_s / sim.physics_dt_s
+    if steps > MAX_PHYSICS_STEPS:
+        raise UserInputError(
+            f"{where}: simulation: duration_s / physics_dt_s = {sim.duration_s:g} / {sim.physics_dt_s:g} = {steps:.3g} "
+            f"physics steps, more than {MAX_PHYSICS_STEPS:g}")
+
+
+def check_world(world: WorldSpec, where: str) -> None:
+    """What the field types cannot say: every rectangle has its minimum below its maximum."""
+    for name in ("area", "rescue_area"):
+        rect = getattr(world, name)
+        for axis in ("x", "y"):
+            low, high = getattr(rect, f"{axis}_min_m"), getattr(rect, f"{axis}_max_m")
+            if not low < high:
+                raise UserInputError(
+                    f"{where}: world.{name}: {axis}_min_m ({low:g}) must be below {axis}_max_m ({high:g})")
 
 
 def packaged_names(folder: str) -> list[str]:
@@ -203,6 +230,8 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
     )
     if scenario.team_size == 0:
         raise UserInputError(f"{where}: team: no robots")
+    check_world(scenario.world, where)
+    check_simulation(scenario.simulation, where)
     for place_name in ("shelter", "charger"):
         place = getattr(scenario.world, place_name)
         berths = place.berths_per_row * place.rows

@@ -31,6 +31,9 @@ from typing import Callable, Mapping
 
 from hrt.capabilities import CAPABILITY_FIELDS, Capability, RobotKind
 
+# The composition search tries every (x, y, z) with x + y + z = N: (N+1)(N+2)/2 teams, about 0.6 s at N = 300.
+MAX_TEAM_SIZE = 300
+
 # The rescue at the site takes "one unit time" (paper, before label time2). Times are in seconds, so: 1 s.
 TACKLING_TIME_S = 1.0
 
@@ -401,6 +404,8 @@ def rescue_mission_problem(
     """
     if team_size < 1:
         raise ValueError(f"team size must be >= 1, got {team_size}")
+    if team_size > MAX_TEAM_SIZE:
+        raise ValueError(f"team size must be at most {MAX_TEAM_SIZE} (the search tries every composition), got {team_size}")
     unknown = set(requirement) - set(CAPABILITY_FIELDS)
     if unknown:
         raise ValueError(f"unknown requirement field {sorted(unknown)[0]!r}")

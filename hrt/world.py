@@ -20,16 +20,19 @@ from typing import Annotated
 import msgspec
 import numpy as np
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNegative = Annotated[float, msgspec.Meta(ge=0)]
+# Every number of a map is finite: the upper bounds refuse inf (and a bound's comparison refuses nan).
+MAX_MAGNITUDE = 1e12
+Coordinate = Annotated[float, msgspec.Meta(ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
+Positive = Annotated[float, msgspec.Meta(gt=0, le=MAX_MAGNITUDE)]
+NonNegative = Annotated[float, msgspec.Meta(ge=0, le=MAX_MAGNITUDE)]
 Fraction = Annotated[float, msgspec.Meta(ge=0, le=1)]
 
 
 class Rect(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    x_min_m: float
-    x_max_m: float
-    y_min_m: float
-    y_max_m: float
+    x_min_m: Coordinate
+    x_max_m: Coordinate
+    y_min_m: Coordinate
+    y_max_m: Coordinate
 
     def contains(self, x_m: float, y_m: float) -> bool:
         return self.x_min_m <= x_m <= self.x_max_m and self.y_min_m <= y_m <= self.y_max_m
@@ -38,8 +41,8 @@ class Rect(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 class Place(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """A place with berths: robots park on their own berth, spaced apart, so that they never collide there."""
 
-    x_m: float
-    y_m: float
+    x_m: Coordinate
+    y_m: Coordinate
     radius_m: Positive  # robots within this distance of (x, y) are "at" the place
     berth_spacing_m: Positive = 2.0
     berths_per_row: Annotated[int, msgspec.Meta(ge=1)] = 10
@@ -56,10 +59,10 @@ class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class Hazard(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    x_m: float
-    y_m: float
+    x_m: Coordinate
+    y_m: Coordinate
     radius_m: Positive
-    energy_factor: Annotated[float, msgspec.Meta(ge=1)] = 2.0  # moving inside costs this many times more
+    energy_factor: Annotated[float, msgspec.Meta(ge=1, le=MAX_MAGNITUDE)] = 2.0  # moving inside costs this many times more
 
 
 class WorldSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -76,7 +79,7 @@ class WorldSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     cluster_spread_m: Positive = 3.0
     # Fixed cluster centres (the buildings of the map), as [x_m, y_m] pairs: victims vary from trial to
     # trial, the buildings do not. When given, ``victim_clusters`` is not used.
-    victim_sites: tuple[tuple[float, float], ...] = ()
+    victim_sites: tuple[tuple[Coordinate, Coordinate], ...] = ()
     needs_supply_fraction: Fraction = 0.0  # share of victims that need a resource before they can be carried
     reach_m: Positive = 1.0  # a robot this close to a victim may pick it up or supply it
     pick_up_time_s: NonNegative = 1.0  # per victim

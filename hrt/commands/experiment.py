@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 SHORT = {"rescued": "rescued", "energy_per_rescued": "energy/rescued"}
@@ -43,8 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise UserInputError(f"--trials must be at least 1, got {args.trials}")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise UserInputError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if args.seed < 0:
+        raise UserInputError(f"--seed must be >= 0, got {args.seed}")
     if args.workers is not None and args.workers < 1:
         raise UserInputError(f"--workers must be at least 1, got {args.workers}")
     scenarios = [load_scenario(name) for name in (args.scenario or PAPER_SCENARIOS)]
@@ -75,16 +74,21 @@ def run(args: argparse.Namespace) -> int:
 
     console = Console()
     table = Table(title=f"{args.trials} trials per scenario, {scenarios[0].simulation.duration_s:g} s each, seed {args.seed}")
-    table.caption = "mean ± standard deviation; energy in % of one battery; paper: the authors' published trials"
-    for column in ("scenario", "rescued", "paper", "energy/rescued", "paper ", "recharges", "gave way"):
+    table.caption = ("mean ± standard deviation; energy in % of one battery; paper: the authors' published trials; "
+                     "energy/rescued is the mean over the trials that rescued someone (how many, when not all), "
+                     "pooled is the total energy over the total rescued")
+    for column in ("scenario", "rescued", "paper", "energy/rescued", "paper ", "pooled", "recharges", "gave way"):
         table.add_column(column, justify="left" if column == "scenario" else "right")
     for scenario in scenarios:
         row = [scenario.name]
         for metric in ("rescued", "energy_per_rescued"):
             ours = experiment.summary(scenario.name, metric)
             theirs = report.published_summary(scenario.name, metric)
-            row.append(f"{ours.mean:.1f}±{ours.std:.1f}")
+            counted = "" if ours.n == args.trials else f" (n={ours.n}/{args.trials})"
+            row.append("-" if ours.n == 0 else f"{ours.mean:.1f}±{ours.std:.1f}{counted}")
             row.append("-" if theirs is None else f"{theirs.mean:.1f}±{theirs.std:.1f}")
+        pooled = experiment.pooled_energy_per_rescued(scenario.name)
+        row.append(f"{pooled:.1f}" if pooled != float("inf") else "-")
         row.append(f"{experiment.summary(scenario.name, 'recharges').mean:.1f}")
         row.append(f"{experiment.summary(scenario.name, 'collisions_avoided').mean:.1f}")
         table.add_row(*row)

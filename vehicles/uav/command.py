@@ -59,6 +59,27 @@ def _resolve(address: tuple[str, int], flag: str) -> tuple[str, int]:
     return infos[0][4][0], port
 
 
+def _check_sendable(address: tuple[str, int], flag: str) -> None:
+    """Refuse a destination every telemetry frame would fail to reach (the endpoint drops such frames quietly).
+
+    Port 0 cannot be sent to, and a broadcast address needs SO_BROADCAST, which the endpoint does not set. A UDP
+    ``connect`` sends nothing, but the kernel checks the route there, so it also finds a local subnet's broadcast.
+    """
+    import socket
+
+    host, port = address
+    if port == 0:
+        raise UserInputError(f"{flag}: port 0 cannot be sent to (got udp:{host}:0); give the ground station's port")
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.connect(address)
+    except OSError as exc:
+        raise UserInputError(f"{flag}: cannot send to udp:{host}:{port} ({exc.strerror or exc}; "
+                             f"a broadcast address is not supported)") from None
+    finally:
+        probe.close()
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sysid", type=_bounded(int, 1, 255, "--sysid"), default=1, help="MAVLink system id (1-255)")
     parser.add_argument("--gcs", type=udp_address, default=("127.0.0.1", 14550), metavar="udp:HOST:PORT",
@@ -98,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         vehicle = PointMassVehicle()
     listen = args.listen or ("127.0.0.1", default_listen_port(args.sysid))
     gcs = _resolve(args.gcs, "--gcs")  # once, here: a typo must not turn into silently dropped telemetry
+    _check_sendable(gcs, "--gcs")
     clock = WallClock(args.speed)
     try:
         endpoint = MavlinkVehicleEndpoint(vehicle, clock, sysid=args.sysid, listen=listen, gcs=gcs,
