@@ -1,7 +1,11 @@
-"""Experiments: determinism, parallel = serial, the paper's claims on the one map, outputs, and bad input."""
+"""Experiments: determinism, parallel = serial, the paper's claims on the one map (golden values of seed 0), outputs,
+and bad input."""
 
 import csv
 import json
+import statistics
+import tomllib
+from importlib import resources
 
 import msgspec
 import pytest
@@ -59,7 +63,11 @@ def paper_experiment():
     return run_experiment(scenarios, trials=10, seed=0, workers=2)
 
 
-def test_the_papers_orderings_emerge(paper_experiment):
+# Golden values of one run (seed 0, the shipped map): they pin this run, they do not show the claims are robust.
+# How often the claims hold across seeds and maps is tested as a distribution in tests/test_sweep.py.
+
+
+def test_golden_seed_0_the_papers_orderings_emerge(paper_experiment):
     mean = {n: paper_experiment.summary(n, "rescued").mean for n in PAPER_SCENARIOS}
     energy = {n: paper_experiment.summary(n, "energy_per_rescued").mean for n in PAPER_SCENARIOS}
     assert mean["3C3O-C"] > mean["6O"] > mean["3C3O-NC"] > mean["6C"]
@@ -67,7 +75,7 @@ def test_the_papers_orderings_emerge(paper_experiment):
     assert all(o.holds for o in report.orderings(paper_experiment))
 
 
-def test_the_cooperative_team_has_the_smallest_spread_between_trials(paper_experiment):
+def test_golden_seed_0_the_cooperative_team_has_the_smallest_spread_between_trials(paper_experiment):
     cv = {n: paper_experiment.summary(n, "rescued").cv for n in PAPER_SCENARIOS}
     assert min(cv, key=cv.get) == "3C3O-C"
     assert report.smallest_spread(paper_experiment, "rescued") == "3C3O-C"
@@ -81,8 +89,14 @@ def test_outputs_name_every_trial_and_the_published_numbers(paper_experiment, tm
     report.write_figure(paper_experiment, tmp_path / "figure.png")
     doc = json.loads((tmp_path / "results.json").read_text())
     assert len(doc["trial_results"]) == 40
-    published_6o = doc["summaries"]["6O"]["rescued"]["published"]["mean"]
-    assert published_6o == pytest.approx(sum([77, 78, 78, 82, 79, 77, 80, 78, 77, 79]) / 10)
+    reference = tomllib.loads((resources.files("hrt") / "data" / "reference" / "paper_results.toml").read_text())
+    for name in PAPER_SCENARIOS:  # the document carries the reference's numbers for every scenario and metric
+        for metric in ("rescued", "energy_per_rescued"):
+            published = doc["summaries"][name][metric]["published"]
+            values = reference["scenarios"][name][metric]
+            assert published["n"] == len(values) == 10
+            assert published["mean"] == pytest.approx(statistics.fmean(values))
+            assert (published["minimum"], published["maximum"]) == (min(values), max(values))
     rows = list(csv.DictReader((tmp_path / "results.csv").open()))
     assert len(rows) == 40 and {r["scenario"] for r in rows} == set(PAPER_SCENARIOS)
     assert (tmp_path / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

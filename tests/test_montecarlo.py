@@ -117,12 +117,15 @@ def test_team_check_accounts_energy_per_round():
 
 
 def test_obstacle_energy_is_charged_twice_per_leg_encounter():
-    mission = Mission(l_m=1.0, n_obstacles=1, c_m=1.0, t_c_s=1.0, e_c_j=10.0, e_t_j=0.0, t_n_s=300.0, e_r_j=0.0)
-    model = RoundModel(travel_s=2.0, t_c_s=1.0, encounters_per_leg=1.5, t_n_s=300.0)
+    # X ~ Poisson(1.5) obstacles on each leg, 10 J each: a round trip costs 2 x 1.5 x 10 = 30 J on average. Over
+    # about 500 rounds a mission the end effect (the unfinished last round) is below 0.2 %, the sampling error
+    # of 40 x 500 rounds about 0.6 %; counted once per round trip it would be 15 J.
+    mission = Mission(l_m=1.0, n_obstacles=1, c_m=1.0, t_c_s=1.0, e_c_j=10.0, e_t_j=0.0, t_n_s=3000.0, e_r_j=0.0)
+    model = RoundModel(travel_s=2.0, t_c_s=1.0, encounters_per_leg=1.5, t_n_s=3000.0)
     rng_a, rng_b = montecarlo.stream(5, "t", 0), montecarlo.stream(5, "t", 0)
     team = montecarlo.check_team(mission, model, 1.0, 40, rng_a)
-    drawn = montecarlo.simulate(model, 40, rng_b)
-    assert team.energy_j.mean == pytest.approx(float((2 * drawn.encounters * 10.0).mean()))
+    rounds = montecarlo.simulate(model, 40, rng_b).rounds
+    assert team.energy_j.mean / rounds.mean() == pytest.approx(30.0, rel=0.03)
 
 
 def test_estimate_interval():

@@ -107,9 +107,13 @@ def test_res_cso_and_eng_cso_for_each_kind():
 
 
 def test_res_cso_picks_the_scarcer_of_space_and_supplies():
-    # The paper writes 3m res_c for carriers and 3m cap_s for suppliers: with these robots that is the minimum.
-    assert theory.homogeneous(MISSION, CARRIER, 1).utility == pytest.approx(theory.homogeneous(MISSION, CARRIER, 1).rounds * 3 * CARRIER.resources)
-    assert theory.homogeneous(MISSION, SUPPLIER, 1).utility == pytest.approx(theory.homogeneous(MISSION, SUPPLIER, 1).rounds * 3 * SUPPLIER.capacity)
+    # The paper writes 3m res_c for carriers and 3m cap_s for suppliers: the scarcer of the two, whichever it is.
+    rounds = 600 * R(104.0)  # three carriers, m = 1: lambda = 100 + 120/30
+    assert theory.homogeneous(MISSION, CARRIER, 1).utility == pytest.approx(rounds * 3 * 2)  # res 2 < cap 8
+    swapped = dataclasses.replace(CARRIER, resources=8.0, capacity=2.0)
+    assert theory.homogeneous(MISSION, swapped, 1).utility == pytest.approx(rounds * 3 * 2)  # cap 2 < res 8
+    roomy = dataclasses.replace(CARRIER, resources=5.0)
+    assert theory.homogeneous(MISSION, roomy, 1).utility == pytest.approx(rounds * 3 * 5)  # res 5 < cap 8
 
 
 # --- heterogeneous combinations: re1..re4, ee1..ee4 ---------------------------------------------------------

@@ -23,8 +23,9 @@ L = mavutil.mavlink
 
 
 def make_jsbsim():
-    jsbsim_vehicle = pytest.importorskip("vehicles.uav.jsbsim_vehicle")
-    return jsbsim_vehicle.JSBSimF450()
+    from vehicles.uav.jsbsim_vehicle import JSBSimF450  # a broken import must fail, not skip
+
+    return JSBSimF450()
 
 
 @pytest.fixture(params=[PointMassVehicle, make_jsbsim], ids=["point_mass", "jsbsim_f450"])

@@ -206,7 +206,10 @@ def test_garbage_and_corrupted_frames_never_crash_and_are_counted(signed_vehicle
 
     # a forged header in front of a valid frame in one datagram: the rest of the datagram is lost, not the next one
     tricky = [b"\xfd\xff\x00\x00" + sender.command_frame(i) for i in range(BATCH)]
+    before, accepted = endpoint.counters.corrupt_frames, endpoint.gate.counters.accepted
     blast(endpoint, clock, sender, tricky)
+    assert endpoint.counters.corrupt_frames - before >= BATCH  # each datagram's forged header counted
+    assert endpoint.gate.counters.accepted == accepted  # and the frame it swallowed was not obeyed
 
     v1 = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     mavlink1 = [bytes(v1.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(v1, force_mavlink1=True))
@@ -221,4 +224,7 @@ def test_garbage_and_corrupted_frames_never_crash_and_are_counted(signed_vehicle
     arm = sender.frame(sender.mav.command_long_encode(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     blast(endpoint, clock, sender, [arm])
     assert endpoint.autopilot.state.armed
-    assert good  # (the uncorrupted frame was valid: corruption, not the generator, made the others bad)
+    # the uncorrupted frame was valid (signature and all): corruption, not the generator, made the others bad
+    checker = mavlink.MAVLink(None)
+    checker.signing.secret_key = KEY
+    assert [m.get_type() for m in checker.parse_buffer(good)] == ["COMMAND_LONG"]

@@ -21,8 +21,9 @@ def make_jsbsim():
 
 
 def make_point_mass():
-    point_mass = pytest.importorskip("vehicles.uav.point_mass")
-    return point_mass.PointMassVehicle()
+    from vehicles.uav.point_mass import PointMassVehicle  # a broken import must fail, not skip
+
+    return PointMassVehicle()
 
 
 @pytest.fixture(params=[make_jsbsim, make_point_mass], ids=["jsbsim_f450", "point_mass"])
