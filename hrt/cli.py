@@ -22,6 +22,7 @@ from hrt.errors import UserInputError
 COMMANDS: dict[str, str] = {
     "theory": "hrt.commands.theory",
     "experiment": "hrt.commands.experiment",
+    "sweep": "hrt.commands.sweep",
     "tree": "hrt.commands.tree",
     "uav": "vehicles.uav.command",
 }

@@ -8,12 +8,11 @@ back in scenario and trial order whatever the order in which they finished.
 
 from __future__ import annotations
 
-import multiprocessing
-import os
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Callable
 
 from hrt.errors import UserInputError
+from hrt.executors import Executor, LocalPool, default_workers  # noqa: F401  (default_workers: kept for callers)
 from hrt.metrics import Summary, TrialResult, summarise
 from hrt.runner import run_trial
 from hrt.scenario import Scenario
@@ -47,47 +46,50 @@ def _run_job(job: tuple[int, Scenario, int, int]) -> tuple[int, TrialResult]:
     return order, run_trial(scenario, seed, trial)
 
 
-def default_workers() -> int:
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
-
-
 def run_experiment(
     scenarios: list[Scenario],
     trials: int,
     seed: int = 0,
     workers: int | None = None,
     on_trial_done: Callable[[TrialResult], None] | None = None,
+    executor: Executor | None = None,
 ) -> ExperimentResult:
-    if trials < 1:
-        raise UserInputError(f"--trials must be at least 1, got {trials}")
-    if trials > MAX_TRIALS:
-        raise UserInputError(f"--trials must be at most {MAX_TRIALS}, got {trials}")
-    if seed < 0:
-        raise UserInputError(f"--seed must be >= 0 (numpy seeds are non-negative), got {seed}")
+    """``trials`` trials of each scenario, trial ``k`` with seed ``seed + k``, on ``executor`` (default: a local
+    pool of ``workers`` processes); the results are in scenario and trial order whatever ran them."""
+    check_trials(trials, seed)
     if not scenarios:
         raise UserInputError("no scenario to run")
     names = [s.name for s in scenarios]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise UserInputError(f"scenario {duplicates[0]!r} given twice")
-    count = len(scenarios) * trials
     jobs = (
         (order, scenario, seed + trial, trial)
         for order, (scenario, trial) in enumerate((s, t) for s in scenarios for t in range(trials))
     )
-    workers = default_workers() if workers is None else max(1, workers)
+    results = run_jobs(jobs, len(scenarios) * trials, executor or LocalPool(workers), on_trial_done)
+    return ExperimentResult(scenarios, trials, seed, results)
+
+
+def check_trials(trials: int, seed: int) -> None:
+    if trials < 1:
+        raise UserInputError(f"--trials must be at least 1, got {trials}")
+    if trials > MAX_TRIALS:
+        raise UserInputError(f"--trials must be at most {MAX_TRIALS}, got {trials}")
+    if seed < 0:
+        raise UserInputError(f"--seed must be >= 0 (numpy seeds are non-negative), got {seed}")
+
+
+def run_jobs(
+    jobs: Iterable[tuple[int, Scenario, int, int]],
+    count: int,
+    executor: Executor,
+    on_trial_done: Callable[[TrialResult], None] | None = None,
+) -> list[TrialResult]:
+    """Run ``count`` jobs ``(order, scenario, seed, trial)``; the results come back in ``order``."""
     slots: list[TrialResult | None] = [None] * count
-    if workers == 1 or count == 1:
-        for job in jobs:
-            order, result = _run_job(job)
-            slots[order] = result
-            if on_trial_done:
-                on_trial_done(result)
-    else:
-        context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-        with context.Pool(min(workers, count)) as pool:
-            for order, result in pool.imap_unordered(_run_job, jobs):
-                slots[order] = result
-                if on_trial_done:
-                    on_trial_done(result)
-    return ExperimentResult(scenarios, trials, seed, [r for r in slots if r is not None])
+    for order, result in executor.map_unordered(_run_job, jobs, count):
+        slots[order] = result
+        if on_trial_done:
+            on_trial_done(result)
+    return [r for r in slots if r is not None]

@@ -21,6 +21,9 @@ exactly Poisson(lam), the case the paper's derivation assumes.
 
 Energy is accounted per round here (every finished round costs ``e_t + 2 X e_c`` plus ``e_r`` per victim),
 whereas the paper's formula counts ``e_t`` and the obstacle term once per mission; the comparison shows the gap.
+The same missions are also charged the paper's way (``paper_accounting_j``), which must meet its closed form
+wherever the rounds do. :func:`simulate_with_recharges` adds the batteries: rounds lost to recharging, and each
+robot charged for its own kind's travel (:func:`hrt.theory.with_endurance` is its closed form).
 """
 
 from __future__ import annotations
@@ -151,6 +154,7 @@ class TeamCheck:
     energy_j: Estimate  # per-round accounting: rounds x e_t + 2 X e_c per round + victims x e_r
     paper_utility: float
     paper_energy_j: float  # e_t + 2 lambda_X e_c + E[U] e_r, counted once as the paper does
+    paper_accounting_j: Estimate  # the same missions charged as the paper does: e_t + 2 X e_c once, e_r per victim
 
 
 def check_team(mission: Mission, model: RoundModel, rescued_per_round: float, samples: int, rng: np.random.Generator) -> TeamCheck:
@@ -159,7 +163,10 @@ def check_team(mission: Mission, model: RoundModel, rescued_per_round: float, sa
     energy = drawn.rounds * mission.e_t_j + 2 * drawn.encounters * mission.e_c_j + utility * mission.e_r_j
     paper_utility = rounds.paper * rescued_per_round
     paper_energy = mission.e_t_j + 2 * model.encounters_per_leg * mission.e_c_j + paper_utility * mission.e_r_j
-    return TeamCheck(rounds, Estimate.of(utility.astype(float)), Estimate.of(energy.astype(float)), paper_utility, paper_energy)
+    leg = rng.poisson(model.encounters_per_leg, size=samples)  # the obstacles of one leg, counted once (label eng_cso)
+    accounting = mission.e_t_j + 2 * leg * mission.e_c_j + utility * mission.e_r_j
+    return TeamCheck(rounds, Estimate.of(utility.astype(float)), Estimate.of(energy.astype(float)), paper_utility,
+                     paper_energy, Estimate.of(accounting.astype(float)))
 
 
 SWEEP_LAMBDAS_S = (0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 50.0)
@@ -190,3 +197,62 @@ def stream(seed: int, purpose: str, index: int) -> np.random.Generator:
     """An independent, reproducible random stream for one (purpose, index) of a run seeded with ``seed``."""
     tag = sum(ord(ch) << (8 * i) for i, ch in enumerate(purpose[:8]))
     return np.random.default_rng([seed, tag, index])
+
+
+# --- endurance: rounds lost to recharging, and the two energy accountings ---------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class EnduranceSamples:
+    rounds: np.ndarray  # finished rounds per mission sample
+    recharges: np.ndarray  # recharges followed by a finished round
+    energy_j: np.ndarray  # per round, per robot, per kind, plus e_r per rescued victim
+    paper_energy_j: np.ndarray  # the paper's accounting: e_t + 2 X e_c once per mission, plus e_r per rescued victim
+
+
+def simulate_with_recharges(
+    model: RoundModel,
+    robots: list[tuple[int, float, float]],  # per kind in the team: (count, pack J, travel J per round trip)
+    e_c_j: float,
+    recharge_s: float,
+    rescued_per_round: float,
+    e_t_j: float,
+    e_r_j: float,
+    samples: int,
+    rng: np.random.Generator,
+) -> EnduranceSamples:
+    """Missions of rounds with batteries: before each round (its obstacles X drawn), a team whose member could not
+    finish it on what it has left recharges first (all of it, ``recharge_s``); a round that needs more than a
+    full pack is never started. Each robot of a kind spends its travel plus ``2 X e_c`` a round.
+
+    Beside it, the same missions under the paper's accounting (label ``eng_cso``): ``e_t`` and the obstacle term
+    once per mission (``2 X e_c`` with X the obstacles of one leg), plus ``e_r`` per rescued victim."""
+    if samples < 2:
+        raise ValueError(f"samples must be >= 2, got {samples}")
+    counts = np.array([c for c, _, _ in robots], dtype=float)
+    pack = np.array([p for _, p, _ in robots], dtype=float)
+    travel = np.array([t for _, _, t in robots], dtype=float)
+    left = np.tile(pack, (samples, 1))
+    elapsed = np.zeros(samples)
+    rounds = np.zeros(samples, dtype=np.int64)
+    recharges = np.zeros(samples, dtype=np.int64)
+    energy = np.zeros(samples)
+    active = np.ones(samples, dtype=bool)
+    fixed_s = model.travel_s + TACKLING_TIME_S
+    while active.any():
+        x = rng.poisson(model.encounters_per_leg, size=samples)
+        need = travel[None, :] + 2 * x[:, None] * e_c_j  # per robot of each kind
+        possible = (need <= pack[None, :]).all(axis=1)
+        short = (need > left).any(axis=1)
+        finish = elapsed + np.where(short, recharge_s, 0.0) + fixed_s + 2 * model.t_c_s * x
+        done = active & possible & (finish <= model.t_n_s)
+        left = np.where((done & short)[:, None], pack[None, :], left)
+        left = np.where(done[:, None], left - need, left)
+        rounds += done
+        recharges += done & short
+        energy += np.where(done, need @ counts, 0.0)
+        elapsed = np.where(done, finish, elapsed)
+        active = done
+    utility = rounds * rescued_per_round
+    leg = rng.poisson(model.encounters_per_leg, size=samples)
+    return EnduranceSamples(rounds, recharges, energy + utility * e_r_j, e_t_j + 2 * leg * e_c_j + utility * e_r_j)

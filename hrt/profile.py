@@ -32,7 +32,7 @@ from hrt.capabilities import (
     parse_kind,
 )
 from hrt.errors import UserInputError
-from hrt.theory import MAX_TEAM_SIZE, Mission, expected_round_time
+from hrt.theory import MAX_TEAM_SIZE, Endurance, Mission, expected_round_time
 
 PAPER_KINDS = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
 
@@ -70,6 +70,8 @@ class Profile:
     teams: dict[str, dict[RobotKind, int]]  # e1..e4 -> counts of each kind in it
     requirement: dict[str, float] = field(default_factory=dict)  # TC, by capability field
     dominance_violations: tuple[DominanceViolation, ...] = ()
+    requirement_per_round: dict[str, float] = field(default_factory=dict)  # TC of one round, by capability field
+    endurance: dict[RobotKind, Endurance] = field(default_factory=dict)  # empty: batteries do not count
 
     @property
     def team_size(self) -> int:
@@ -184,20 +186,43 @@ def _teams(data: Mapping[str, Any]) -> tuple[int, dict[str, dict[RobotKind, int]
     return m, teams
 
 
-def _requirement(data: Mapping[str, Any]) -> dict[str, float]:
-    table = _table(data, "requirement", "", required=False)
-    _check_known(table, CAPABILITY_FIELDS, "requirement")
-    return {name: _number(value, f"requirement.{name}") for name, value in table.items()}
+def _requirement(data: Mapping[str, Any], key: str = "requirement") -> dict[str, float]:
+    table = _table(data, key, "", required=False)
+    _check_known(table, CAPABILITY_FIELDS, key)
+    return {name: _number(value, f"{key}.{name}") for name, value in table.items()}
+
+
+def _endurance(data: Mapping[str, Any]) -> dict[RobotKind, Endurance]:
+    """``[endurance.<kind>]``: optional, but when given, for every paper kind (a team of any mix may be searched)."""
+    table = _table(data, "endurance", "", required=False)
+    if not table:
+        return {}
+    out: dict[RobotKind, Endurance] = {}
+    for name, entry in table.items():
+        kind = parse_kind(name, f"endurance.{name}")
+        entry = _table(table, name, "endurance")
+        _check_known(entry, ("energy_per_m_j", "recharge_time_s"), f"endurance.{name}")
+        for key in ("energy_per_m_j", "recharge_time_s"):
+            if key not in entry:
+                raise UserInputError(f"endurance.{name}.{key}: missing field")
+        out[kind] = Endurance(_number(entry["energy_per_m_j"], f"endurance.{name}.energy_per_m_j"),
+                              _number(entry["recharge_time_s"], f"endurance.{name}.recharge_time_s"))
+    for kind in PAPER_KINDS:
+        if kind not in out:
+            raise UserInputError(f"endurance.{kind.value}: missing field (give every kind's endurance, or none)")
+    return out
 
 
 def profile_from_dict(data: Mapping[str, Any], source: str) -> Profile:
     """Build a Profile from parsed TOML; the first mistake raises UserInputError naming the field."""
-    _check_known(data, ("robots", "dominance", "mission", "teams", "requirement"), "")
+    _check_known(data, ("robots", "dominance", "mission", "teams", "requirement", "requirement_per_round", "endurance"), "")
     robots = _robots(data)
     dominance = _dominance(data)
     mission = _mission(data)
     m, teams = _teams(data)
     requirement = _requirement(data)
+    per_round = _requirement(data, "requirement_per_round")
+    endurance = _endurance(data)
     for kind, capability in robots.items():
         # A lone robot has the longest rounds of any team (least sensing, its own speed): keep them finite.
         round_s = expected_round_time(mission, capability.speed_m_s, capability.sensing_range_m)
@@ -208,7 +233,7 @@ def profile_from_dict(data: Mapping[str, Any], source: str) -> Profile:
                 f"{capability.sensing_range_m:g})"
             )
     violations = tuple(check_dominance(robots, dominance))
-    return Profile(source, robots, dominance, mission, m, teams, requirement, violations)
+    return Profile(source, robots, dominance, mission, m, teams, requirement, violations, per_round, endurance)
 
 
 def parse_profile(text: str, source: str) -> Profile:

@@ -25,7 +25,7 @@ Where the paper's text is ambiguous or inconsistent the function says what it do
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import product
 from typing import Callable, Mapping
 
@@ -363,15 +363,26 @@ class Composition:
     observers: int
     expectation: TeamExpectation
     delivered: dict[str, float]  # m . C_G: rounds times the team's total of each capability
-    feasible: bool  # m . C_G >= TC for every field TC names
+    feasible: bool  # m . C_G >= TC for every field TC names, and C_G >= the per-round TC
+    endurance: "EnduranceExpectation | None" = None  # when the batteries count: rounds, utility, energy with them
+
+    @property
+    def utility(self) -> float:
+        """The expected rescued victims of the model the search ranked by (with batteries when they count)."""
+        return self.endurance.utility if self.endurance else self.expectation.utility
+
+    @property
+    def energy_j(self) -> float:
+        return self.endurance.energy_j if self.endurance else self.expectation.energy_j
 
 
 @dataclass(frozen=True, slots=True)
 class CompositionResult:
     team_size: int
-    requirement: dict[str, float]  # TC
+    requirement: dict[str, float]  # TC over the mission
     best: Composition | None  # None when no composition meets TC
     candidates: tuple[Composition, ...]  # every composition, best utility first
+    per_round: dict[str, float] = field(default_factory=dict)  # TC of each round: the team's own totals
 
 
 def composition_expectation(mission: Mission, robots: Mapping[RobotKind, Capability], counts: Mapping[RobotKind, int]) -> TeamExpectation:
@@ -394,19 +405,25 @@ def rescue_mission_problem(
     robots: Mapping[RobotKind, Capability],
     team_size: int,
     requirement: Mapping[str, float],
+    per_round: Mapping[str, float] | None = None,
+    endurance: Mapping[RobotKind, Endurance] | None = None,
 ) -> CompositionResult:
     """``rescue_mission_problem``: argmax over x + y + z = N of E[U] subject to m . C_G >= TC.
 
     ``m . C_G`` is read as the expected rounds times the team's total of each capability (each member does the
-    team's rounds), compared with TC field by field for the fields ``requirement`` names. Compositions with zero
-    robots of a kind are allowed (they are the homogeneous and two-kind teams). Ties in utility go to the lower
-    energy, then to more carriers, then more suppliers, so the answer is unique.
+    team's rounds), compared with TC field by field for the fields ``requirement`` names. ``per_round`` is TC
+    read per round: the team's own total of each field it names (what one round can carry, supply, sense), which
+    the rounds cannot make up for. With ``endurance`` the rounds, utility and energy are those of
+    :func:`with_endurance` (rounds lost to recharging). Compositions with zero robots of a kind are allowed (they
+    are the homogeneous and two-kind teams). Ties in utility go to the lower energy, then to more carriers, then
+    more suppliers, so the answer is unique.
     """
+    per_round = dict(per_round or {})
     if team_size < 1:
         raise ValueError(f"team size must be >= 1, got {team_size}")
     if team_size > MAX_TEAM_SIZE:
         raise ValueError(f"team size must be at most {MAX_TEAM_SIZE} (the search tries every composition), got {team_size}")
-    unknown = set(requirement) - set(CAPABILITY_FIELDS)
+    unknown = (set(requirement) | set(per_round)) - set(CAPABILITY_FIELDS)
     if unknown:
         raise ValueError(f"unknown requirement field {sorted(unknown)[0]!r}")
     kinds = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
@@ -417,15 +434,91 @@ def rescue_mission_problem(
             continue
         counts = dict(zip(kinds, (x, y, z)))
         expectation = composition_expectation(mission, robots, counts)
-        delivered = {
-            name: expectation.rounds * sum(count * getattr(robots[kind], name) for kind, count in counts.items())
-            for name in requirement
-        }
-        feasible = all(delivered[name] >= need for name, need in requirement.items())
-        candidates.append(Composition(x, y, z, expectation, delivered, feasible))
-    candidates.sort(key=lambda c: (-c.expectation.utility, c.expectation.energy_j, -c.carriers, -c.suppliers))
+        lasting = with_endurance(mission, robots, endurance, counts) if endurance else None
+        rounds = lasting.rounds if lasting else expectation.rounds
+
+        def total(name: str) -> float:
+            return sum(count * getattr(robots[kind], name) for kind, count in counts.items())
+
+        delivered = {name: rounds * total(name) for name in requirement}
+        feasible = (all(delivered[name] >= need for name, need in requirement.items())
+                    and all(total(name) >= need for name, need in per_round.items()))
+        candidates.append(Composition(x, y, z, expectation, delivered, feasible, lasting))
+    candidates.sort(key=lambda c: (-c.utility, c.energy_j, -c.carriers, -c.suppliers))
     best = next((c for c in candidates if c.feasible), None)
-    return CompositionResult(team_size, dict(requirement), best, tuple(candidates))
+    return CompositionResult(team_size, dict(requirement), best, tuple(candidates), per_round)
+
+
+# --- endurance: the basic need (energy) in the round model ---------------------------------------------------
+#
+# The paper's model lets a team do rounds for the whole of t_n whatever its batteries hold. Here each robot kind
+# has an endurance: joules per metre travelled, the pack (its capability's energy_j) and a recharge time. Every
+# robot of a team travels each round trip (2l) and gets past each obstacle the team meets, so a robot of kind K
+# spends E_K = 2l e_K + 2 X e_c a round. A team starts a round only when every member can finish it; otherwise all
+# of it recharges first (the longest recharge of its kinds), and those seconds are rounds lost.
+
+
+@dataclass(frozen=True, slots=True)
+class Endurance:
+    energy_per_m_j: float  # travel energy of one robot of the kind, J per metre
+    recharge_time_s: float  # from the threshold back to full
+
+
+@dataclass(frozen=True, slots=True)
+class EnduranceExpectation:
+    """A team's rounds, rescued victims and energy when its batteries count (closed forms at the mean round)."""
+
+    lam_s: float
+    rounds_per_charge: int  # rounds a full team can do before one member must recharge (0: not even one)
+    recharge_s: float
+    rounds: float
+    recharges: float
+    rescued_per_round: float
+    utility: float
+    energy_j: float  # per round, per robot, per kind: rounds x sum_K n_K E_K + utility x e_r
+    travel_energy_j: float  # of that, the travel part (what the paper's e_t stands for, once per mission)
+
+
+def robot_round_energy_j(mission: Mission, endurance: Endurance, encounters_per_leg: float) -> float:
+    """E[E_K] = 2l e_K + 2 lambda_X e_c: what one robot of a kind spends on an average round."""
+    return 2 * mission.l_m * endurance.energy_per_m_j + 2 * encounters_per_leg * mission.e_c_j
+
+
+def rounds_with_recharges(t_n_s: float, round_s: float, per_charge: int, recharge_s: float) -> tuple[float, float]:
+    """(rounds, recharges) finished by t_n: ``per_charge`` rounds of ``round_s`` on the full pack of t = 0, then
+    (recharge, ``per_charge`` rounds) again and again. A recharge counts when a finished round follows it. Exact
+    when every round takes ``round_s`` (no obstacles); otherwise the Monte Carlo is the reference."""
+    if per_charge < 1:
+        return 0.0, 0.0
+    charge_s = per_charge * round_s
+    if t_n_s <= charge_s:
+        return float(math.floor(t_n_s / round_s)), 0.0
+    cycle = recharge_s + charge_s
+    after = t_n_s - charge_s
+    full = math.floor(after / cycle)
+    rest = after - full * cycle
+    partial = min(per_charge, max(0, math.floor((rest - recharge_s) / round_s)))
+    return float(per_charge * (1 + full) + partial), float(full + (partial > 0))
+
+
+def with_endurance(
+    mission: Mission,
+    robots: Mapping[RobotKind, Capability],
+    endurance: Mapping[RobotKind, Endurance],
+    counts: Mapping[RobotKind, int],
+) -> EnduranceExpectation:
+    """The composition's closed forms (slowest speed, pooled sensing) with each member's battery counted."""
+    paper = composition_expectation(mission, robots, counts)
+    present = [kind for kind, count in counts.items() if count > 0]
+    need = {kind: robot_round_energy_j(mission, endurance[kind], paper.encounters_per_leg) for kind in present}
+    per_charge = min(math.floor(robots[kind].energy_j / need[kind]) if need[kind] > 0 else 10**9 for kind in present)
+    recharge_s = max(endurance[kind].recharge_time_s for kind in present)
+    rounds, recharges = rounds_with_recharges(mission.t_n_s, paper.lam_s + TACKLING_TIME_S, per_charge, recharge_s)
+    utility = rounds * paper.rescued_per_round
+    travel = rounds * sum(counts[k] * 2 * mission.l_m * endurance[k].energy_per_m_j for k in present)
+    energy = rounds * sum(counts[k] * need[k] for k in present) + utility * mission.e_r_j
+    return EnduranceExpectation(paper.lam_s, per_charge, recharge_s, rounds, recharges, paper.rescued_per_round,
+                                utility, energy, travel)
 
 
 # Every labelled result of Section IV and the function that implements it (docs/theory.md has the formulas).

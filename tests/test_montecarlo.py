@@ -138,3 +138,37 @@ def test_estimate_interval():
 def test_too_few_samples_are_refused():
     with pytest.raises(ValueError):
         montecarlo.simulate(RoundModel(1.0, 1.0, 1.0, 10.0), 1, montecarlo.stream(1, "t", 0))
+
+
+def test_the_monte_carlo_with_batteries_is_the_closed_form_where_rounds_are_deterministic():
+    from hrt import theory
+
+    # no obstacles: each round 20 + 1 s, 4 rounds to a charge of 9 kJ (2 kJ a round), 50 s to recharge
+    model = RoundModel(travel_s=20.0, t_c_s=3.0, encounters_per_leg=0.0, t_n_s=600.0)
+    drawn = montecarlo.simulate_with_recharges(model, [(3, 9000.0, 2000.0)], 50.0, 50.0, 3.0, 0.0, 2.0, 20,
+                                               montecarlo.stream(1, "e", 0))
+    rounds, recharges = theory.rounds_with_recharges(600.0, 21.0, 4, 50.0)
+    assert (drawn.rounds == rounds).all() and (drawn.recharges == recharges).all()
+    assert drawn.energy_j == pytest.approx(np.full(20, rounds * 3 * 2000 + rounds * 3 * 2.0))
+
+
+def test_obstacles_cost_a_team_with_batteries_rounds_and_recharges():
+    # the same team meeting 1 obstacle per leg on average (3 s and 50 J each): rounds are longer and dearer
+    quiet = RoundModel(travel_s=20.0, t_c_s=3.0, encounters_per_leg=0.0, t_n_s=600.0)
+    rough = RoundModel(travel_s=20.0, t_c_s=3.0, encounters_per_leg=1.0, t_n_s=600.0)
+    args = ([(3, 9000.0, 2000.0)], 50.0, 50.0, 3.0, 0.0, 2.0, 400)
+    a = montecarlo.simulate_with_recharges(quiet, *args, montecarlo.stream(2, "e", 0))
+    b = montecarlo.simulate_with_recharges(rough, *args, montecarlo.stream(2, "e", 0))
+    assert b.rounds.mean() < a.rounds.mean() - 1
+    assert (b.energy_j / np.maximum(b.rounds, 1)).mean() > (a.energy_j / a.rounds).mean()
+
+
+def test_the_papers_energy_accounting_meets_its_closed_form_in_the_monte_carlo():
+    # e_r = 0, so the rounds (where time3 errs) do not enter: e_t + 2 X e_c once must meet e_t + 2 lambda e_c
+    mission = Mission(l_m=50.0, n_obstacles=10, c_m=2.0, t_c_s=3.0, e_c_j=40.0, e_t_j=500.0, t_n_s=600.0, e_r_j=0.0)
+    model = RoundModel(travel_s=50.0, t_c_s=3.0, encounters_per_leg=1.5, t_n_s=600.0)
+    team = montecarlo.check_team(mission, model, 2.0, 2000, montecarlo.stream(3, "t", 0))
+    assert team.paper_accounting_j.ci_low <= team.paper_energy_j <= team.paper_accounting_j.ci_high
+    assert team.paper_energy_j == pytest.approx(500 + 2 * 1.5 * 40)
+    # and the per-round accounting is another quantity altogether: every round pays e_t and its obstacles
+    assert team.energy_j.mean > 5 * team.paper_energy_j

@@ -307,3 +307,58 @@ def test_every_labelled_result_of_section_iv_has_a_function():
     }
     assert set(theory.EQUATIONS) == labels
     assert all(callable(f) for f in theory.EQUATIONS.values())
+
+
+# --- endurance: the basic need in the round model ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("t_n, expected", [
+    (100.0, (9.0, 2.0)),  # 3 rounds (0-30), recharge, 3 (35-65), recharge, 3 (70-100)
+    (45.0, (4.0, 1.0)),  # 3 rounds, recharge 30-35, one round 35-45
+    (44.0, (3.0, 0.0)),  # the round after the recharge is not finished: nor is the recharge counted
+    (25.0, (2.0, 0.0)),  # never needs the charger
+])
+def test_rounds_with_recharges_count_the_lost_time(t_n, expected):
+    assert theory.rounds_with_recharges(t_n, 10.0, 3, 5.0) == expected
+    assert theory.rounds_with_recharges(t_n, 10.0, 0, 5.0) == (0.0, 0.0)  # a round longer than a full pack
+
+
+def test_with_endurance_charges_each_robot_its_own_travel_and_loses_rounds_to_recharging():
+    # three observers with a 9 kJ pack, 10 J/m, 50 s to recharge. lambda = 200/10 + 2*3*2*10/300 = 20.4 s;
+    # each robot spends 2*100*10 + 2*(2*10/300)*50 = 2006.67 J a round: 4 rounds a charge (8026.7 J).
+    # Rounds of 21.4 s: 4 (85.6 s), then cycles of 50 + 85.6 s: 3 whole ones by 492.4 s, then 50 s of recharge
+    # and 2 more rounds by 585.2 s: 18 rounds, 4 recharges, 18 * 3 = 54 victims.
+    small = dataclasses.replace(OBSERVER, energy_j=9000.0)
+    endurance = {RobotKind.OBSERVER: theory.Endurance(energy_per_m_j=10.0, recharge_time_s=50.0)}
+    team = theory.with_endurance(MISSION, {RobotKind.OBSERVER: small}, endurance, {RobotKind.OBSERVER: 3})
+    need = 2000 + 2 * (20 / 300) * 50
+    assert team.rounds_per_charge == 4 and team.recharge_s == 50.0
+    assert (team.rounds, team.recharges) == (18.0, 4.0)
+    assert team.utility == 54.0
+    assert team.energy_j == pytest.approx(18 * 3 * need + 54 * 2.0)
+    assert team.travel_energy_j == pytest.approx(18 * 3 * 2000)
+    # without the battery limit the paper's rounds: 600 R(20.4) = 29.4
+    assert theory.homogeneous(MISSION, OBSERVER, 1).rounds == pytest.approx(600 * R(20.4))
+
+
+def test_a_per_round_requirement_changes_the_best_composition_of_the_default_profile():
+    from hrt.profile import load_profile
+
+    p = load_profile()
+    free = theory.rescue_mission_problem(p.mission, p.robots, p.team_size, p.requirement)
+    assert (free.best.carriers, free.best.suppliers, free.best.observers) == (0, 0, 6)
+    # one round must carry the 8 injured of a collapsed building: six observers carry 6
+    needed = theory.rescue_mission_problem(p.mission, p.robots, p.team_size, p.requirement, {"capacity": 8.0})
+    best = needed.best
+    assert (best.carriers, best.suppliers, best.observers) != (0, 0, 6)
+    assert sum(n * getattr(p.robots[k], "capacity") for k, n in
+               zip((RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER), (best.carriers, best.suppliers, best.observers))) >= 8
+    ahead = needed.candidates[:needed.candidates.index(best)]
+    assert ahead and not any(c.feasible for c in ahead)
+    # no requirement over the mission could do it: six observers deliver more of every capability over the hour
+    obs = [c.observers == 6 for c in free.candidates]
+    for field in ("capacity", "resources", "sensing_range_m", "speed_m_s", "com_range_m", "energy_j"):
+        per_mission = [c.expectation.rounds * sum(n * getattr(p.robots[k], field) for k, n in zip(
+            (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER), (c.carriers, c.suppliers, c.observers)))
+            for c in free.candidates]
+        assert per_mission[obs.index(True)] == max(per_mission)

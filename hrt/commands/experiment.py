@@ -26,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="simulated seconds per trial (default: the scenario's, 300 for the paper's)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    parser.add_argument("--cluster", metavar="ADDRESS", default=None,
+                        help="run the trials on a Dask scheduler at ADDRESS (tcp://host:8786; needs hrt[cluster])")
     parser.add_argument("--no-figure", action="store_true", help="skip the PNG figure")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the table")
 
@@ -37,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
 
     from hrt import report
     from hrt.errors import UserInputError
+    from hrt.executors import executor_for
     from hrt.experiment import run_experiment
     from hrt.scenario import PAPER_SCENARIOS, load_scenario
 
@@ -58,8 +61,13 @@ def run(args: argparse.Namespace) -> int:
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=err, transient=True, disable=args.json) as progress:
         task = progress.add_task("trials", total=total)
-        experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
-                                    on_trial_done=lambda result: progress.advance(task))
+        executor = executor_for(args.workers, args.cluster)
+        try:
+            experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
+                                        on_trial_done=lambda result: progress.advance(task), executor=executor)
+        finally:
+            if hasattr(executor, "close"):
+                executor.close()
 
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

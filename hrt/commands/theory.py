@@ -76,6 +76,7 @@ class CompositionRow(msgspec.Struct):
 class CompositionReport(msgspec.Struct):
     team_size: int
     requirement: dict[str, float]
+    requirement_per_round: dict[str, float]
     best: CompositionRow | None
     candidates: list[CompositionRow]
 
@@ -106,6 +107,19 @@ class MonteCarloTeam(msgspec.Struct):
     rounds: RoundsRow
     utility: EstimateRow
     energy_j: EstimateRow
+    energy_paper_accounting_j: EstimateRow
+
+
+class EnduranceRow(msgspec.Struct):
+    label: str
+    members: dict[str, int]
+    rounds_per_charge: int
+    recharge_s: float
+    rounds: EstimateRow
+    recharges: EstimateRow
+    utility: EstimateRow
+    energy_j: EstimateRow
+    rounds_without_batteries: float
 
 
 class MonteCarloReport(msgspec.Struct):
@@ -115,6 +129,7 @@ class MonteCarloReport(msgspec.Struct):
     teams: list[MonteCarloTeam]
     sweep_t_n_s: float
     sweep: list[RoundsRow]
+    endurance: list[EnduranceRow]
 
 
 class Violation(msgspec.Struct):
@@ -141,6 +156,7 @@ class TheoryReport(msgspec.Struct):
     teams: list[TeamRow]
     comparisons: list[ComparisonRow]
     composition: CompositionReport
+    composition_with_endurance: CompositionReport | None
     monte_carlo: MonteCarloReport
 
 
@@ -229,7 +245,8 @@ def _comparisons(profile: Profile, teams: dict[str, tuple[dict[RobotKind, int], 
 
 def _composition_row(c: theory.Composition) -> CompositionRow:
     x = c.expectation
-    return CompositionRow(c.carriers, c.suppliers, c.observers, x.lam_s, x.rounds, x.utility, x.energy_j, c.delivered, c.feasible)
+    rounds = c.endurance.rounds if c.endurance else x.rounds
+    return CompositionRow(c.carriers, c.suppliers, c.observers, x.lam_s, rounds, c.utility, c.energy_j, c.delivered, c.feasible)
 
 
 def _rounds_row(check: montecarlo.RoundsCheck) -> RoundsRow:
@@ -254,6 +271,36 @@ def _check_cost(profile: Profile, teams: dict[str, tuple[dict[RobotKind, int], t
         )
 
 
+def _estimate(estimate: montecarlo.Estimate, closed_form: float) -> EstimateRow:
+    return EstimateRow(estimate.mean, estimate.ci_low, estimate.ci_high, closed_form)
+
+
+def _endurance_rows(profile: Profile, teams, samples: int, seed: int) -> list[EnduranceRow]:
+    """Each team with its batteries: the closed form (theory.with_endurance) beside a Monte Carlo of it."""
+    mission, rows = profile.mission, []
+    for index, (label, (members, _)) in enumerate(teams.items()):
+        counts = {kind: members.get(kind, 0) for kind in (C, S, O)}
+        closed = theory.with_endurance(mission, profile.robots, profile.endurance, counts)
+        paper = theory.composition_expectation(mission, profile.robots, counts)
+        model = montecarlo.RoundModel(travel_s=paper.travel_s, t_c_s=mission.t_c_s,
+                                      encounters_per_leg=paper.encounters_per_leg, t_n_s=mission.t_n_s)
+        kinds = [kind for kind, n in counts.items() if n > 0]
+        drawn = montecarlo.simulate_with_recharges(
+            model, [(counts[k], profile.robots[k].energy_j, 2 * mission.l_m * profile.endurance[k].energy_per_m_j)
+                    for k in kinds],
+            mission.e_c_j, closed.recharge_s, closed.rescued_per_round, mission.e_t_j, mission.e_r_j, samples,
+            montecarlo.stream(seed, "endure", index))
+        rows.append(EnduranceRow(
+            label, {k.value: n for k, n in members.items()}, closed.rounds_per_charge, closed.recharge_s,
+            _estimate(montecarlo.Estimate.of(drawn.rounds.astype(float)), closed.rounds),
+            _estimate(montecarlo.Estimate.of(drawn.recharges.astype(float)), closed.recharges),
+            _estimate(montecarlo.Estimate.of(drawn.rounds * closed.rescued_per_round), closed.utility),
+            _estimate(montecarlo.Estimate.of(drawn.energy_j), closed.energy_j),
+            paper.rounds,
+        ))
+    return rows
+
+
 def build_report(profile: Profile, seed: int = DEFAULT_SEED, samples: int = DEFAULT_SAMPLES) -> TheoryReport:
     """Everything ``hrt theory`` shows, as one msgspec Struct.
 
@@ -267,12 +314,18 @@ def build_report(profile: Profile, seed: int = DEFAULT_SEED, samples: int = DEFA
                 mission.t_n_s / (x.lam_s + theory.TACKLING_TIME_S), x.utility, x.energy_j)
         for label, (members, x) in teams.items()
     ]
-    problem = theory.rescue_mission_problem(mission, profile.robots, profile.team_size, profile.requirement)
-    composition = CompositionReport(
-        problem.team_size, problem.requirement,
-        _composition_row(problem.best) if problem.best else None,
-        [_composition_row(c) for c in problem.candidates],
-    )
+    def composition_of(problem: theory.CompositionResult) -> CompositionReport:
+        return CompositionReport(
+            problem.team_size, problem.requirement, problem.per_round,
+            _composition_row(problem.best) if problem.best else None,
+            [_composition_row(c) for c in problem.candidates],
+        )
+
+    composition = composition_of(theory.rescue_mission_problem(
+        mission, profile.robots, profile.team_size, profile.requirement, profile.requirement_per_round))
+    with_endurance = None if not profile.endurance else composition_of(theory.rescue_mission_problem(
+        mission, profile.robots, profile.team_size, profile.requirement, profile.requirement_per_round,
+        profile.endurance))
     mc_teams = []
     for index, (label, (members, x)) in enumerate(teams.items()):
         model = montecarlo.RoundModel(
@@ -286,7 +339,9 @@ def build_report(profile: Profile, seed: int = DEFAULT_SEED, samples: int = DEFA
             label, _rounds_row(check.rounds),
             EstimateRow(check.utility.mean, check.utility.ci_low, check.utility.ci_high, check.paper_utility),
             EstimateRow(check.energy_j.mean, check.energy_j.ci_low, check.energy_j.ci_high, check.paper_energy_j),
+            _estimate(check.paper_accounting_j, check.paper_energy_j),
         ))
+    endurance_rows = _endurance_rows(profile, teams, samples, seed) if profile.endurance else []
     sweep_t_n = montecarlo.sweep_horizon(mission.t_n_s)
     sweep = [_rounds_row(c) for c in montecarlo.sweep(montecarlo.SWEEP_LAMBDAS_S, sweep_t_n, samples, seed)]
     r = profile.robots
@@ -308,7 +363,8 @@ def build_report(profile: Profile, seed: int = DEFAULT_SEED, samples: int = DEFA
         teams=team_rows,
         comparisons=_comparisons(profile, teams),
         composition=composition,
-        monte_carlo=MonteCarloReport(seed, samples, mission.t_n_s, mc_teams, sweep_t_n, sweep),
+        composition_with_endurance=with_endurance,
+        monte_carlo=MonteCarloReport(seed, samples, mission.t_n_s, mc_teams, sweep_t_n, sweep, endurance_rows),
     )
 
 
@@ -398,7 +454,28 @@ def _render(report: TheoryReport) -> None:
         console.print(f"best composition: [bold]{b.carriers} carriers, {b.suppliers} suppliers, {b.observers} observers[/bold]"
                       f" — E[U] = {_g(b.utility)} victims, E[E] = {_g(b.energy_j / 1000)} kJ")
 
+    comp = report.composition_with_endurance
+    if comp is not None and comp.best is not None:
+        b = comp.best
+        console.print(f"best composition when batteries count ([endurance]): [bold]{b.carriers} carriers, {b.suppliers} "
+                      f"suppliers, {b.observers} observers[/bold] — E[U] = {_g(b.utility)} victims in {_g(b.rounds)} "
+                      f"rounds, E[E] = {_g(b.energy_j / 1000)} kJ (per round, per robot of each kind)")
+    elif comp is not None:
+        console.print("[red]when batteries count, no composition meets TC[/red]")
+
     mc = report.monte_carlo
+    if mc.endurance:
+        table = Table(title="Teams with their batteries ([endurance]): closed form at the mean round beside a Monte Carlo",
+                      caption="rounds lost to recharging; energy per round, per robot of each kind (e_t per robot, not "
+                              "one UGV's trip for the team)")
+        for name in ("team", "rounds/charge", "rounds MC", "closed", "no batteries", "recharges MC", "closed ",
+                     "E[E] MC kJ", "closed kJ"):
+            table.add_column(name, justify="right")
+        for row in mc.endurance:
+            table.add_row(row.label, str(row.rounds_per_charge), _pm(row.rounds.mc, row.rounds.ci_high),
+                          _g(row.rounds.paper), _g(row.rounds_without_batteries), _g(row.recharges.mc, 3),
+                          _g(row.recharges.paper), _g(row.energy_j.mc / 1000), _g(row.energy_j.paper / 1000))
+        console.print(table)
     table = Table(title=f"Monte Carlo of the teams: {mc.samples} missions each, seed {mc.seed}, mean ± 95 % CI",
                   caption="MC energy charges e_t and obstacles every round; the paper's formula charges them once")
     for name in ("team", "rounds MC", "paper", "renewal", "Wald–Lorden bounds", "E[U] MC", "paper", "E[E] MC kJ", "paper kJ"):
