@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 SHORT = {"rescued": "rescued", "energy_per_rescued": "energy/rescued"}
@@ -27,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="simulated seconds per trial (default: the scenario's, 300 for the paper's)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    parser.add_argument("--cluster", metavar="ADDRESS", default=None,
+                        help="run the trials on a Dask scheduler at ADDRESS (tcp://host:8786; needs hrt[cluster])")
     parser.add_argument("--no-figure", action="store_true", help="skip the PNG figure")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the table")
 
@@ -38,13 +39,14 @@ def run(args: argparse.Namespace) -> int:
 
     from hrt import report
     from hrt.errors import UserInputError
+    from hrt.executors import executor_for
     from hrt.experiment import run_experiment
     from hrt.scenario import PAPER_SCENARIOS, load_scenario
 
     if args.trials < 1:
         raise UserInputError(f"--trials must be at least 1, got {args.trials}")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise UserInputError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if args.seed < 0:
+        raise UserInputError(f"--seed must be >= 0, got {args.seed}")
     if args.workers is not None and args.workers < 1:
         raise UserInputError(f"--workers must be at least 1, got {args.workers}")
     scenarios = [load_scenario(name) for name in (args.scenario or PAPER_SCENARIOS)]
@@ -59,8 +61,13 @@ def run(args: argparse.Namespace) -> int:
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=err, transient=True, disable=args.json) as progress:
         task = progress.add_task("trials", total=total)
-        experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
-                                    on_trial_done=lambda result: progress.advance(task))
+        executor = executor_for(args.workers, args.cluster)
+        try:
+            experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
+                                        on_trial_done=lambda result: progress.advance(task), executor=executor)
+        finally:
+            if hasattr(executor, "close"):
+                executor.close()
 
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -75,16 +82,21 @@ def run(args: argparse.Namespace) -> int:
 
     console = Console()
     table = Table(title=f"{args.trials} trials per scenario, {scenarios[0].simulation.duration_s:g} s each, seed {args.seed}")
-    table.caption = "mean ± standard deviation; energy in % of one battery; paper: the authors' published trials"
-    for column in ("scenario", "rescued", "paper", "energy/rescued", "paper ", "recharges", "gave way"):
+    table.caption = ("mean ± standard deviation; energy in % of one battery; paper: the authors' published trials; "
+                     "energy/rescued is the mean over the trials that rescued someone (how many, when not all), "
+                     "pooled is the total energy over the total rescued")
+    for column in ("scenario", "rescued", "paper", "energy/rescued", "paper ", "pooled", "recharges", "gave way"):
         table.add_column(column, justify="left" if column == "scenario" else "right")
     for scenario in scenarios:
         row = [scenario.name]
         for metric in ("rescued", "energy_per_rescued"):
             ours = experiment.summary(scenario.name, metric)
             theirs = report.published_summary(scenario.name, metric)
-            row.append(f"{ours.mean:.1f}±{ours.std:.1f}")
+            counted = "" if ours.n == args.trials else f" (n={ours.n}/{args.trials})"
+            row.append("-" if ours.n == 0 else f"{ours.mean:.1f}±{ours.std:.1f}{counted}")
             row.append("-" if theirs is None else f"{theirs.mean:.1f}±{theirs.std:.1f}")
+        pooled = experiment.pooled_energy_per_rescued(scenario.name)
+        row.append(f"{pooled:.1f}" if pooled != float("inf") else "-")
         row.append(f"{experiment.summary(scenario.name, 'recharges').mean:.1f}")
         row.append(f"{experiment.summary(scenario.name, 'collisions_avoided').mean:.1f}")
         table.add_row(*row)
