@@ -60,14 +60,11 @@ Positive = Annotated[float, msgspec.Meta(gt=0, le=1e12)]
 NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
 
 PAPER_SCENARIOS = ("6C", "6O", "3C3O-NC", "3C3O-C")
-<<<<<<< HEAD
 KIND_ORDER = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
 ID_PREFIX = {RobotKind.CARRIER: "c", RobotKind.SUPPLIER: "s", RobotKind.OBSERVER: "o"}
-=======
 # A trial is stepped in Python; past a day of mission time or ten million physics steps it would run for hours.
 MAX_DURATION_S = 86_400.0
 MAX_PHYSICS_STEPS = 10_000_000
->>>>>>> science
 
 
 class SimulationSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -270,7 +267,6 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
     )
     if scenario.team_size == 0:
         raise UserInputError(f"{where}: team: no robots")
-<<<<<<< HEAD
     names = {robot_id for robot_id, _ in scenario.roster()} | {k.value for k in KIND_ORDER} | {"all"}
     for k, command in enumerate(data.commands):
         if command.target not in names:
@@ -278,10 +274,8 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
                                  f"(a robot id of this team such as {scenario.roster()[0][0]!r}, a kind, or 'all')")
         if command.verb == "goto" and (command.x_m is None or command.y_m is None):
             raise UserInputError(f"{where}: commands[{k}]: goto needs x_m and y_m")
-=======
     check_world(scenario.world, where)
     check_simulation(scenario.simulation, where)
->>>>>>> science
     for place_name in ("shelter", "charger"):
         place = getattr(scenario.world, place_name)
         berths = place.berths_per_row * place.rows
