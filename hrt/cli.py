@@ -25,6 +25,9 @@ COMMANDS: dict[str, str] = {
     "sweep": "hrt.commands.sweep",
     "tree": "hrt.commands.tree",
     "uav": "vehicles.uav.command",
+    "mission": "hrt.commands.mission",
+    "world": "hrt.commands.world",
+    "robot": "hrt.commands.robot",
 }
 
 

@@ -131,8 +131,13 @@ class RobotNode:
 
     def decide(self) -> None:
         """One decision: sense through the world, tick the tree, publish acks, state and tree."""
+        xy = self.body.xy
+        if not (math.isfinite(xy[0]) and math.isfinite(xy[1])):
+            self.publish_state()  # a body that lost its position holds until it has one again
+            self.body.hold()
+            return
         if self.world_alive:
-            sighting = self.world.sense(self.robot_id, self.body.xy, self.brain.beliefs.sensing_range_m)
+            sighting = self.world.sense(self.robot_id, xy, self.brain.beliefs.sensing_range_m)
         else:
             sighting = None
         if sighting is None:
@@ -168,7 +173,10 @@ class RobotNode:
         )
 
     def publish_state(self) -> None:
-        self.bus.publish(keys.robot_state(self.robot_id), self.state())
+        state = self.state()
+        if not (math.isfinite(state.x_m) and math.isfinite(state.y_m)):
+            return  # the body does not know where it is (a drone before its first position): nothing to say
+        self.bus.publish(keys.robot_state(self.robot_id), state)
 
     def tree_snapshot(self) -> TreeSnapshot:
         root = self.brain.tree

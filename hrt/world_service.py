@@ -139,8 +139,8 @@ class WorldService:
     # -- presence -----------------------------------------------------------------------------------------
 
     def robot_present(self, robot_id: str, alive: bool) -> None:
-        """A node's liveliness token came or went."""
-        if robot_id not in self.robot_ids:
+        """A node's liveliness token came or went (ignored once the mission is over: robots leave then)."""
+        if robot_id not in self.robot_ids or self.ended is not None:
             return
         if alive and robot_id not in self.alive:
             self.alive.add(robot_id)

@@ -24,6 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="its kind (checked against the scenario's team; default: from the id)")
     parser.add_argument("--body", default="kinematic", metavar="kinematic|mavlink:udp:HOST:PORT",
                         help="what it moves (default: kinematic)")
+    parser.add_argument("--sysid", type=int, default=1, metavar="N",
+                        help="MAVLink system id of its drone (default 1)")
     parser.add_argument("--origin", default=None, metavar="LAT,LON,ALT",
                         help="mission origin for a MAVLink body (default: hrt uav's default home)")
     parser.add_argument("--timeout", type=float, default=30.0, metavar="S",
@@ -65,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
     import logging
     import sys
 
+    import numpy as np
+
     from comms.live_node import MissionClock, StopFlag, open_node
     from hrt import keys
     from hrt.clock import WallClock
@@ -91,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     if body_kind == "mavlink" and kind.value != "observer":
         raise UserInputError(f"--body {args.body}: only observers fly; {args.robot_id} is a {kind.value}")
     origin = parse_origin(args.origin) if body_kind == "mavlink" else None
+    if not 1 <= args.sysid <= 255:
+        raise UserInputError(f"--sysid must be within 1..255, got {args.sysid}")
     if not args.timeout > 0:
         raise UserInputError(f"--timeout must be > 0, got {args.timeout}")
     stop = StopFlag().install()
@@ -129,12 +135,22 @@ def run(args: argparse.Namespace) -> int:
         if body_kind == "kinematic":
             from vehicles.ugv.kinematic import KinematicBody
 
+            rng = np.random.default_rng(np.random.SeedSequence([args.seed, index]))  # its own obstacle draws
             body = KinematicBody(args.robot_id, kind, float(beliefs.berth_xy[0]), float(beliefs.berth_xy[1]),
-                                 beliefs.energy_per_m, clock, physics_dt_s=scenario.simulation.physics_dt_s)
+                                 beliefs.energy_per_m, clock, physics_dt_s=scenario.simulation.physics_dt_s,
+                                 world=scenario.world, sensing_range_m=beliefs.sensing_range_m, rng=rng)
             advance = body.advance_to
             closer = None
         else:
             body, closer = _mavlink_body(args, address, origin, clock)
+            wait_until = real.now_s() + args.timeout
+            while not stop() and not np.isfinite(body.xy).all():  # its drone's first position
+                if real.now_s() > wait_until:
+                    closer()
+                    raise UserInputError(f"no position from the drone at udp:{address[0]}:{address[1]} "
+                                         f"within {args.timeout:g} s (is its `hrt uav --gcs` pointing there?)")
+                body.update()
+                bus.pump(timeout_s=0.05)
         node = RobotNode(bus, scenario, args.robot_id, body, clock, world, assignment, advance_body=advance)
         presence.watch(lambda n, alive: node.world_present(alive) if n == "world" else None)
         ended = []
@@ -163,7 +179,7 @@ def _mavlink_body(args, address, origin, clock):
     from comms.mavlink_companion import MavlinkCompanion
 
     host, port = address
-    companion = MavlinkCompanion(f"udpin:{host}:{port}", clock)
+    companion = MavlinkCompanion(f"udpin:{host}:{port}", clock, target_system=args.sysid)
     body = MavlinkBody(companion, args.robot_id, origin=origin, cruise_alt_m=10.0)
     body.arrival_tolerance_m = 1.0  # a hovering drone wanders by decimetres; the berth rule needs a margin
     return body, companion.close

@@ -32,7 +32,7 @@ def positive(name: str):
 
 def add_live_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags every live node shares: Zenoh's, the scenario and seed, the speed of mission time."""
-    from comms.zenoh_config import add_zenoh_arguments
+    from comms.zenoh_flags import add_zenoh_arguments
 
     parser.add_argument("--scenario", default="default", help="packaged scenario name or .toml file (default: default)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the victims' layout (default 0)")
@@ -41,6 +41,8 @@ def add_live_arguments(parser: argparse.ArgumentParser) -> None:
 
 def zenoh_defaults(args: argparse.Namespace) -> None:
     """A node given no endpoint and no config file connects to the launcher's default router."""
+    if args.mode is None:
+        args.mode = args.zenoh_default_mode
     if args.mode == "client" and not args.connect and not getattr(args, "zenoh_config", None):
         args.connect = [DEFAULT_ENDPOINT]
 

@@ -14,29 +14,50 @@ import numpy as np
 from hrt.capabilities import RobotKind
 from hrt.clock import Clock
 from hrt.kinematics import FleetBody, KinematicFleet
+from hrt.world import WorldSpec
 
 
 class KinematicBody(FleetBody):
     """One robot of any kind on the experiment's kinematic model: the fleet's own Body
     (:class:`hrt.kinematics.FleetBody`) over a one-robot fleet. An observer on it is a drone flown as the
-    experiment flies it (a point at its speed), for missions that do not want JSBSim."""
+    experiment flies it (a point at its speed), for missions that do not want JSBSim.
+
+    With ``world`` (the map), the map's obstacles are met as the experiment meets them (a Poisson process per
+    metre, each costing time and energy; drawn from ``rng``) and its hazards cost their energy factor."""
 
     def __init__(self, robot_id: str, kind: RobotKind, x_m: float, y_m: float, energy_per_m: float,
-                 clock: Clock, physics_dt_s: float = 0.25) -> None:
+                 clock: Clock, physics_dt_s: float = 0.25, world: WorldSpec | None = None,
+                 sensing_range_m: float = 1.0, rng: np.random.Generator | None = None) -> None:
         if not physics_dt_s > 0:
             raise ValueError(f"physics_dt_s must be > 0, got {physics_dt_s}")
+        obstacles = world.obstacles if world is not None else None
+        rate = (obstacles.coefficient * obstacles.count / max(sensing_range_m, 1e-9)) if obstacles else 0.0
         fleet = KinematicFleet([robot_id], [kind], np.array([[x_m, y_m]]), np.array([energy_per_m]),
-                               safety_distance_m=0.0, rng=np.random.default_rng(0))
+                               safety_distance_m=0.0, rng=rng if rng is not None else np.random.default_rng(0),
+                               obstacle_rate_per_m=np.array([rate]),
+                               obstacle_time_s=obstacles.tackle_time_s if obstacles else 0.0,
+                               obstacle_energy=obstacles.tackle_energy_percent / 100.0 if obstacles else 0.0)
         fleet.now_s = clock.now_s()
         super().__init__(fleet, 0)
         self.clock = clock
         self.physics_dt_s = float(physics_dt_s)
+        self.hazards = world.hazards if world is not None else ()
+
+    def _energy_factor(self) -> np.ndarray | None:
+        if not self.hazards:
+            return None
+        x, y = self.fleet.xy[0]
+        factor = 1.0
+        for h in self.hazards:
+            if (x - h.x_m) ** 2 + (y - h.y_m) ** 2 <= h.radius_m ** 2:
+                factor = max(factor, h.energy_factor)
+        return np.array([factor])
 
     def advance_to(self, t_s: float | None = None) -> None:
         """Step the model up to mission time ``t_s`` (default: the clock's now), in physics steps."""
         target_s = self.clock.now_s() if t_s is None else t_s
         while self.fleet.now_s + self.physics_dt_s <= target_s + 1e-9:
-            self.fleet.step(self.physics_dt_s)
+            self.fleet.step(self.physics_dt_s, self._energy_factor())
 
 
 class KinematicUGV(KinematicBody):

@@ -1,0 +1,173 @@
+"""The live mission as processes: an embedded Zenoh router, the world service, the drones, the robot nodes.
+
+:class:`MissionLauncher` is what ``hrt mission`` drives. It opens a Zenoh router in this process on the
+``--listen`` endpoint (zenoh-python's ``mode: "router"``: nothing else to install), starts ``hrt world``, one
+``hrt uav`` per drone (each reachable by a ground station on its own UDP port), and one ``hrt robot`` per robot
+of the scenario's team, each its own process connected to the router as a Zenoh client; it watches the
+mission on the bus (states, score, log, the end) and, when the mission is over or interrupted, ends every
+process: the world first (it publishes the end; every robot holds and leaves), then whatever is left (SIGTERM,
+then SIGKILL after a grace period). A process that fails at start fails the launch with its own error line,
+and nothing is left running.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hrt.clock import WallClock
+from hrt.errors import UserInputError
+
+GRACE_S = 5.0
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    process: subprocess.Popen
+    stderr_path: Path
+
+    def first_error_line(self) -> str:
+        try:
+            lines = [ln for ln in self.stderr_path.read_text(errors="replace").splitlines() if ln.strip()]
+        except OSError:
+            return ""
+        errors = [ln for ln in lines if "error" in ln.lower()]
+        return (errors or lines or [""])[-1]
+
+
+@dataclass
+class DroneSpec:
+    robot_id: str
+    sysid: int
+    companion_port: int  # where the robot node listens for its drone (the drone's --gcs)
+    vehicle_port: int  # where the drone listens: a ground station points here
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+
+
+@dataclass
+class MissionLauncher:
+    mission: str
+    scenario: str
+    seed: int
+    speed: float
+    duration_s: float
+    listen: str
+    out: Path
+    drones: list[DroneSpec] = field(default_factory=list)
+    robot_ids: list[str] = field(default_factory=list)
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    uav_model: str = "jsbsim"
+    children: list[Child] = field(default_factory=list)
+    router: object = None
+
+    def _hrt(self, *args: str) -> list[str]:
+        return [sys.executable, "-m", "hrt.cli", *args]
+
+    def _live(self) -> list[str]:
+        return ["--mission", self.mission, "--mode", "client", "--connect", self.listen,
+                "--scenario", self.scenario, "--seed", str(self.seed)]
+
+    def _spawn(self, name: str, argv: list[str]) -> Child:
+        stderr_path = self.out / "logs" / f"{name}.err"
+        stderr_path.parent.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ, JSBSIM_DEBUG="0", PYTHONUNBUFFERED="1")
+        with open(stderr_path, "wb") as err:
+            process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=err, stderr=err, env=env,
+                                       start_new_session=True)  # Ctrl-C at the terminal reaches only us
+        child = Child(name, argv, process, stderr_path)
+        self.children.append(child)
+        return child
+
+    def start(self) -> None:
+        from comms.zenoh_config import embedded_router_config, open_session
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.router = open_session(embedded_router_config([self.listen]))
+        try:
+            self._spawn("world", self._hrt("world", *self._live(), "--speed", repr(self.speed),
+                                           "--duration", repr(self.duration_s), "--log", str(self.out / "mission.log"),
+                                           "--start-timeout", "60"))
+            for d in self.drones:
+                self._spawn(f"uav-{d.robot_id}", self._hrt(
+                    "uav", "--sysid", str(d.sysid), "--gcs", f"udp:127.0.0.1:{d.companion_port}",
+                    "--listen", f"udp:127.0.0.1:{d.vehicle_port}", "--lat", repr(d.lat_deg), "--lon", repr(d.lon_deg),
+                    "--alt", repr(d.alt_m), "--speed", repr(self.speed), "--model", self.uav_model))
+            drone_of = {d.robot_id: d for d in self.drones}
+            origin = ",".join(repr(v) for v in self.origin)
+            for robot_id in self.robot_ids:
+                argv = self._hrt("robot", "--id", robot_id, *self._live())
+                if robot_id in drone_of:
+                    d = drone_of[robot_id]
+                    argv += ["--body", f"mavlink:udp:127.0.0.1:{d.companion_port}", "--sysid", str(d.sysid),
+                             "--origin", origin]
+                self._spawn(robot_id, argv)
+        except BaseException:
+            self.stop()
+            raise
+
+    def failed_child(self) -> Child | None:
+        """A child that has exited with an error (a failed start, a crash)."""
+        for child in self.children:
+            code = child.process.poll()
+            if code not in (None, 0):
+                return child
+        return None
+
+    def world_done(self) -> bool:
+        world = self.children[0] if self.children else None
+        return world is not None and world.process.poll() is not None
+
+    def stop(self, world_first: bool = True) -> None:
+        """End every process: the world first (it ends the mission, so robots hold and leave), then the rest."""
+        if world_first and self.children and self.children[0].process.poll() is None:
+            self.children[0].process.send_signal(signal.SIGTERM)
+            _wait([self.children[0]], GRACE_S)
+        robots = [c for c in self.children if c.process.poll() is None]
+        _wait(robots, 2.0)  # robots leave on the world's end message
+        for child in self.children:
+            if child.process.poll() is None:
+                child.process.send_signal(signal.SIGTERM)
+        _wait(self.children, GRACE_S)
+        for child in self.children:
+            if child.process.poll() is None:
+                child.process.kill()
+                child.process.wait()
+        if self.router is not None:
+            self.router.close()
+            self.router = None
+
+
+def _wait(children: list[Child], timeout_s: float) -> None:
+    real = WallClock(1.0)  # supervising child processes: real time, not mission time
+    deadline = real.now_s() + timeout_s
+    for child in children:
+        remaining = deadline - real.now_s()
+        if remaining <= 0:
+            return
+        try:
+            child.process.wait(timeout=remaining)
+        except subprocess.TimeoutExpired:
+            return
+
+
+def check_port_free(endpoint: str) -> None:
+    """A tcp endpoint on this machine must be free before the router takes it (one clear line if not)."""
+    import socket
+
+    proto, _, address = endpoint.partition("/")
+    host, _, port = address.rpartition(":")
+    if proto != "tcp" or not port.isdigit():
+        return
+    with socket.socket(socket.AF_INET6 if host.startswith("[") else socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host.strip("[]"), int(port)))
+        except OSError as exc:
+            raise UserInputError(f"--listen {endpoint}: the port is already taken ({exc.strerror or exc})") from None

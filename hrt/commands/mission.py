@@ -1,0 +1,235 @@
+"""``hrt mission``: a live mission as processes over Zenoh, its report at the end.
+
+It starts an embedded Zenoh router on ``--listen`` (default ``tcp/127.0.0.1:7447``), the world service, one
+``hrt uav`` per observer (JSBSim F450s by default; ``--uav-model kinematic`` flies observers on the kinematic
+model instead, without MAVLink) and one ``hrt robot`` per robot of the scenario's team, each its own process.
+On a terminal it shows a live status table (``--headless``: a line every 30 mission seconds). At the end (the
+scenario's duration, ``--duration``, or Ctrl-C) every robot holds and every process ends, and it prints the
+mission report and writes ``results.json``, ``mission.log`` and ``mission_map.png`` into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+HELP = "run a live mission: world service, drones and robots as processes over Zenoh, with a report at the end"
+
+DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
+DRONE_COMPANION_PORT = 14600  # + k: where robot node k hears its drone
+DRONE_VEHICLE_PORT = 18570  # + sysid - 1: where drone k listens (hrt uav's default; a ground station points here)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from comms.zenoh_flags import validate_mission, validate_endpoint
+    from hrt.commands.world import positive
+
+    def endpoint(text: str) -> str:
+        from hrt.errors import UserInputError
+
+        try:
+            return validate_endpoint(text)
+        except UserInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    def mission(text: str) -> str:
+        from hrt.errors import UserInputError
+
+        try:
+            return validate_mission(text)
+        except UserInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parser.add_argument("--scenario", default="mission", help="packaged scenario or .toml file (default: mission)")
+    parser.add_argument("--speed", type=positive("--speed"), default=1.0, help="times faster than real time (default 1)")
+    parser.add_argument("--duration", type=positive("--duration"), default=None, metavar="S",
+                        help="mission seconds (default: the scenario's)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the victims' layout (default 0)")
+    parser.add_argument("--headless", action="store_true", help="no status table: a progress line now and then")
+    parser.add_argument("--out", type=Path, default=Path("out/mission"), help="where the report, log and map go")
+    parser.add_argument("--listen", type=endpoint, default=DEFAULT_LISTEN, metavar="EP",
+                        help=f"the embedded router's endpoint (default {DEFAULT_LISTEN})")
+    parser.add_argument("--mission", type=mission, default="default", help="mission name: keys live under hrt/NAME/")
+    parser.add_argument("--uav-model", choices=("jsbsim", "point-mass", "kinematic"), default="jsbsim",
+                        help="observers as JSBSim F450s or point masses behind MAVLink, or on the kinematic model")
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    import msgspec
+
+    from comms.launcher import DroneSpec, MissionLauncher, check_port_free
+    from comms.live_node import codec
+    from comms.zenoh_bus import ZenohBus
+    from hrt import keys
+    from hrt.clock import WallClock
+    from hrt.errors import UserInputError
+    from hrt.mission_report import MissionWatch, report, write_map
+    from hrt.scenario import load_scenario
+    from hrt.world_port import constants_of
+    from vehicles.uav.command import DEFAULT_ALT_M, DEFAULT_LAT_DEG, DEFAULT_LON_DEG
+    from vehicles.uav.geo import GeoPoint, LocalFrame
+
+    if args.seed < 0:
+        raise UserInputError(f"--seed must be >= 0, got {args.seed}")
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        scenario = scenario.with_duration(args.duration)
+    if args.out.exists() and not args.out.is_dir():
+        raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
+    check_port_free(args.listen)
+    roster = scenario.roster()
+    origin = (DEFAULT_LAT_DEG, DEFAULT_LON_DEG, DEFAULT_ALT_M)
+    frame = LocalFrame(GeoPoint(*origin))
+    from hrt.crew import berths
+
+    shelter, _ = berths(scenario)
+    drones = []
+    if args.uav_model != "kinematic":
+        for i, (robot_id, kind) in enumerate(roster):
+            if kind.value == "observer":
+                k = len(drones)
+                lat, lon, _ = frame.to_lat_lon_alt(float(shelter[i, 1]), float(shelter[i, 0]), 0.0)
+                drones.append(DroneSpec(robot_id, sysid=k + 1, companion_port=DRONE_COMPANION_PORT + k,
+                                        vehicle_port=DRONE_VEHICLE_PORT + k, lat_deg=lat, lon_deg=lon,
+                                        alt_m=DEFAULT_ALT_M))
+    args.out.mkdir(parents=True, exist_ok=True)
+    log_path = args.out / "mission.log"
+    if log_path.exists():
+        log_path.unlink()  # a new mission, a new log (resume a killed world with `hrt world --resume`)
+    launcher = MissionLauncher(mission=args.mission, scenario=args.scenario, seed=args.seed, speed=args.speed,
+                               duration_s=scenario.simulation.duration_s, listen=args.listen, out=args.out,
+                               drones=drones, robot_ids=[r for r, _ in roster], origin=origin,
+                               uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim")
+    watch = MissionWatch()
+    real = WallClock(1.0)
+    err = sys.stderr
+    print(f"hrt mission: {scenario.name} ({len(roster)} robots), {args.speed:g}x, "
+          f"{scenario.simulation.duration_s:g} s of mission time; router on {args.listen}, mission {args.mission!r}",
+          file=err, flush=True)
+    for d in drones:
+        print(f"  drone {d.robot_id}: MAVLink 2 system {d.sysid}, a ground station reaches it at "
+              f"udp:127.0.0.1:{d.vehicle_port}", file=err, flush=True)
+    interrupted = False
+    failed = None
+    launcher.start()
+    try:
+        bus = ZenohBus(launcher.router, args.mission, codec(), "launcher", real)
+        bus.subscribe(keys.ALL_STATES, watch.on_state)
+        bus.subscribe(keys.WORLD_SCORE, watch.on_score)
+        bus.subscribe(keys.LOG, watch.on_event)
+        bus.subscribe(keys.WORLD_END, watch.on_end)
+        live = _status_view(args, watch, scenario, real)
+        try:
+            while watch.end is None and not launcher.world_done():
+                bus.pump(timeout_s=0.1)
+                failed = launcher.failed_child()
+                if failed is not None:
+                    break
+                live.update()
+            bus.pump(timeout_s=0.2)
+        except KeyboardInterrupt:
+            interrupted = True
+            print("hrt mission: interrupted: ending the mission (every robot holds)", file=err, flush=True)
+        finally:
+            live.close()
+        launcher.stop()
+        bus.pump(timeout_s=0.1)
+        bus.close()
+    finally:
+        launcher.stop()
+    if failed is not None:
+        line = failed.first_error_line() or f"exit code {failed.process.returncode}"
+        if watch.end is None and failed.process.returncode == 2:
+            raise UserInputError(f"{failed.name}: {line}")  # a node refused its arguments: nothing ran
+        print(f"hrt mission: {failed.name} failed: {line} (its output: {failed.stderr_path})", file=err, flush=True)
+    constants = constants_of(scenario.world, scenario.world.victims)
+    doc = report(watch, {"mission": args.mission, "scenario": scenario.name, "seed": args.seed, "speed": args.speed,
+                         "duration_s": scenario.simulation.duration_s, "interrupted": interrupted,
+                         "observers": args.uav_model})
+    (args.out / "results.json").write_text(msgspec.json.format(msgspec.json.encode(doc)).decode() + "\n")
+    write_map(watch, constants, args.out / "mission_map.png")
+    _print_report(doc)
+    print(f"wrote {args.out / 'results.json'}, {log_path}, {args.out / 'mission_map.png'}", file=err)
+    return 130 if interrupted else (1 if failed is not None else 0)
+
+
+class _Headless:
+    def __init__(self, watch, scenario, real) -> None:
+        self.watch, self.real = watch, real
+        self.next_s = 30.0
+
+    def update(self) -> None:
+        import sys
+
+        states = [t.last for t in self.watch.tracks.values() if t.last is not None]
+        now = max((s.stamp_s for s in states), default=0.0)
+        if now >= self.next_s:
+            self.next_s += 30.0
+            score = self.watch.score
+            print(f"  t = {now:5.0f} s: {score.rescued if score else 0} rescued, {len(states)} robots reporting",
+                  file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+class _LiveTable:
+    """The status table on a terminal (rich Live), refreshed from the watch twice a second."""
+
+    def __init__(self, watch, scenario, real) -> None:
+        from rich.live import Live
+
+        self.watch, self.real = watch, real
+        self.live = Live(self._table(), refresh_per_second=2, transient=False)
+        self.live.start()
+        self.last_s = real.now_s()
+
+    def _table(self):
+        from rich.table import Table
+
+        score = self.watch.score
+        table = Table(title=f"live mission: {score.rescued if score else 0} rescued")
+        for column in ("robot", "kind", "x, y (m)", "energy", "need", "task", "mode", "operator"):
+            table.add_column(column)
+        for robot_id, t in sorted(self.watch.tracks.items()):
+            s = t.last
+            if s is None:
+                continue
+            table.add_row(robot_id, s.kind, f"{s.x_m:6.1f}, {s.y_m:6.1f}", f"{100 * s.energy_fraction:4.0f} %", s.need,
+                          s.task, s.body_mode, s.operator_mode or "-")
+        return table
+
+    def update(self) -> None:
+        if self.real.now_s() - self.last_s >= 0.5:
+            self.last_s = self.real.now_s()
+            self.live.update(self._table())
+
+    def close(self) -> None:
+        self.live.stop()
+
+
+def _status_view(args, watch, scenario, real):
+    import sys
+
+    if args.headless or not sys.stdout.isatty():
+        return _Headless(watch, scenario, real)
+    return _LiveTable(watch, scenario, real)
+
+
+def _print_report(doc: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    epr = doc["energy_per_rescued"]
+    table = Table(title=f"mission report: {doc['rescued']} of {doc['victims']} rescued, energy per rescued "
+                        f"{'-' if epr is None else f'{epr:.2f}'} % of a battery ({doc['end']})")
+    for column in ("robot", "kind", "distance (m)", "energy (%)", "rounds", "recharges", "rescued", "commands obeyed"):
+        table.add_column(column, justify="left" if column in ("robot", "kind") else "right")
+    for robot_id, r in doc["robots"].items():
+        table.add_row(robot_id, r["kind"], f"{r['distance_m']:.0f}", f"{r['energy_percent']:.1f}", str(r["rounds"]),
+                      str(r["recharges"]), str(r["rescued"]), str(r["commands_obeyed"]))
+    console.print(table)

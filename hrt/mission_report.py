@@ -1,0 +1,120 @@
+"""What a live mission did, from what its robots published and its log: the report ``hrt mission`` prints.
+
+:class:`MissionWatch` collects, as a mission runs, every robot's states (its trajectory, distance and energy
+spent), the score, the log's events and the end. :func:`report` turns that into one document (written as
+``results.json``): rescued, energy per rescued, and per robot its distance, energy, rounds, recharges, the
+victims it delivered and the operator commands it obeyed. :func:`write_map` draws the trajectories (PNG).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hrt.messages import MissionEnd, MissionEvent, RobotState, Score
+
+
+@dataclass
+class Track:
+    kind: str = ""
+    points: list[tuple[float, float, float]] = field(default_factory=list)  # (t_s, x_m, y_m)
+    distance_m: float = 0.0
+    energy_used: float = 0.0  # fractions of a full battery
+    last: RobotState | None = None
+
+
+@dataclass
+class MissionWatch:
+    tracks: dict[str, Track] = field(default_factory=dict)
+    score: Score | None = None
+    events: list[MissionEvent] = field(default_factory=list)
+    end: MissionEnd | None = None
+
+    def on_state(self, key: str, state: RobotState) -> None:
+        track = self.tracks.setdefault(state.robot_id, Track(kind=state.kind))
+        if not (math.isfinite(state.x_m) and math.isfinite(state.y_m)):
+            return
+        last = track.last
+        if last is not None and math.isfinite(last.x_m):
+            track.distance_m += math.hypot(state.x_m - last.x_m, state.y_m - last.y_m)
+            drop = last.energy_fraction - state.energy_fraction
+            if drop > 0:
+                track.energy_used += drop
+        track.points.append((state.stamp_s, state.x_m, state.y_m))
+        track.last = state
+
+    def on_score(self, key: str, score: Score) -> None:
+        self.score = score
+
+    def on_event(self, key: str, event: MissionEvent) -> None:
+        self.events.append(event)
+
+    def on_end(self, key: str, end: MissionEnd) -> None:
+        self.end = end
+        self.score = end.score
+
+
+def report(watch: MissionWatch, meta: dict) -> dict:
+    score = watch.score
+    rescued = score.rescued if score else 0
+    recharges = Counter(e.robot_id for e in watch.events if e.event == "recharge")
+    obeyed = Counter(e.robot_id for e in watch.events if e.event == "ack" and " accepted " in f" {e.detail} ")
+    robots = {}
+    for robot_id, t in sorted(watch.tracks.items()):
+        robots[robot_id] = {
+            "kind": t.kind,
+            "distance_m": round(t.distance_m, 3),
+            "energy_percent": round(100 * t.energy_used, 3),
+            "rounds": t.last.rounds if t.last else 0,
+            "recharges": recharges.get(robot_id, 0),
+            "rescued": (score.rescued_by.get(robot_id, 0) if score else 0),
+            "commands_obeyed": obeyed.get(robot_id, 0),
+            "final_energy_fraction": round(t.last.energy_fraction, 4) if t.last else None,
+        }
+    energy = sum(r["energy_percent"] for r in robots.values())
+    return {
+        **meta,
+        "end": watch.end.reason if watch.end else "no end received",
+        "mission_time_s": round(watch.end.stamp_s, 3) if watch.end else None,
+        "rescued": rescued,
+        "victims": score.victims if score else None,
+        "victims_found": score.victims_found if score else None,
+        "supplies": score.supplies if score else None,
+        "energy_percent": round(energy, 3),
+        "energy_per_rescued": round(energy / rescued, 4) if rescued else None,
+        "robots": robots,
+    }
+
+
+def write_map(watch: MissionWatch, constants, path: Path) -> None:
+    """The robots' trajectories over the area, shelter, charger and rescue area (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    fig, ax = plt.subplots(figsize=(7, 7))
+    if constants is not None:
+        r = constants.rescue_area
+        ax.add_patch(Rectangle((r.x_min_m, r.y_min_m), r.x_max_m - r.x_min_m, r.y_max_m - r.y_min_m,
+                               fill=False, ls="--", color="grey", label="rescue area"))
+        for place, colour, name in ((constants.shelter, "green", "shelter"), (constants.charger, "orange", "charger")):
+            ax.add_patch(Circle((place.x_m, place.y_m), place.radius_m, fill=False, color=colour, label=name))
+        a = constants.area
+        ax.set_xlim(a.x_min_m, a.x_max_m)
+        ax.set_ylim(a.y_min_m, a.y_max_m)
+    for robot_id, t in sorted(watch.tracks.items()):
+        if t.points:
+            xs, ys = [p[1] for p in t.points], [p[2] for p in t.points]
+            ax.plot(xs, ys, lw=0.8, label=f"{robot_id} ({t.kind})")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+    ax.set_title("Trajectories of the live mission")
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
