@@ -113,13 +113,9 @@ class MissionLauncher:
             self.stop()
             raise
 
-    def failed_child(self) -> Child | None:
-        """A child that has exited with an error (a failed start, a crash)."""
-        for child in self.children:
-            code = child.process.poll()
-            if code not in (None, 0):
-                return child
-        return None
+    def failed_children(self) -> list[Child]:
+        """Children that have exited with an error (a failed start, a crash, a kill)."""
+        return [c for c in self.children if c.process.poll() not in (None, 0)]
 
     def world_done(self) -> bool:
         world = self.children[0] if self.children else None

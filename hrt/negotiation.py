@@ -144,6 +144,15 @@ class TaskMarket:
                 self._freed = True
         self._drop_reservations(robot)
 
+    def reopen(self, task: str, victims: list[int]) -> None:
+        """These victims need serving again (the robot that had taken them is gone): free them."""
+        for victim in victims:
+            self.done.discard((task, victim))
+            self.owner.pop((task, victim), None)
+            self.reserved.pop((task, victim), None)
+            self._owned[task][victim] = False
+            self._freed = True
+
     def _drop_reservations(self, robot: str) -> None:
         for (task, victim), planner in list(self.reserved.items()):
             if planner == robot:

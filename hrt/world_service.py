@@ -160,6 +160,9 @@ class WorldService:
             self.world.status[v] = VictimStatus.WAITING
             if where is not None:
                 self.world.victims_xy[v] = where
+        if dropped:
+            for market in self.markets.values():
+                market.reopen("carry", dropped)
         self._event("robot_left", robot_id=robot_id)
         if dropped:
             self._event("dropped", robot_id=robot_id, victims=tuple(dropped),

@@ -113,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  drone {d.robot_id}: MAVLink 2 system {d.sysid}, a ground station reaches it at "
               f"udp:127.0.0.1:{d.vehicle_port}", file=err, flush=True)
     interrupted = False
-    failed = None
+    failed = None  # a node that failed before the mission started: the launch fails
+    lost: list[str] = []  # nodes that died during the mission: it goes on without them
     launcher.start()
     try:
         bus = ZenohBus(launcher.router, args.mission, codec(), "launcher", real)
@@ -125,7 +126,15 @@ def run(args: argparse.Namespace) -> int:
         try:
             while watch.end is None and not launcher.world_done():
                 bus.pump(timeout_s=0.1)
-                failed = launcher.failed_child()
+                for child in launcher.failed_children():
+                    if child.name in lost:
+                        continue
+                    if not any(e.event == "mission_start" for e in watch.events):
+                        failed = child
+                        break
+                    lost.append(child.name)
+                    print(f"hrt mission: {child.name} ended with code {child.process.returncode} during the mission; "
+                          f"it goes on without it", file=err, flush=True)
                 if failed is not None:
                     break
                 live.update()
@@ -148,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     constants = constants_of(scenario.world, scenario.world.victims)
     doc = report(watch, {"mission": args.mission, "scenario": scenario.name, "seed": args.seed, "speed": args.speed,
                          "duration_s": scenario.simulation.duration_s, "interrupted": interrupted,
-                         "observers": args.uav_model})
+                         "observers": args.uav_model, "nodes_lost": lost})
     (args.out / "results.json").write_text(msgspec.json.format(msgspec.json.encode(doc)).decode() + "\n")
     write_map(watch, constants, args.out / "mission_map.png")
     _print_report(doc)

@@ -1,0 +1,113 @@
+"""The live mission's parts on an in-process bus that encodes every message: the world service adjudicates,
+robots rescue, every rescue is counted once, commands are acknowledged, a robot that goes away is accounted for."""
+
+import numpy as np
+import pytest
+from live_harness import LiveInProcess
+
+from hrt import keys
+from hrt.messages import Command, MissionEvent
+from hrt.scenario import load_scenario
+
+
+def logged(live: LiveInProcess) -> list[MissionEvent]:
+    events = []
+    live.bus.subscribe(keys.LOG, lambda key, e: events.append(e))
+    return events
+
+
+def check_log_against_score(events: list[MissionEvent], rescued: int) -> None:
+    """Every delivered victim was picked up before by the same robot and is delivered once; the log's
+    deliveries add up to the score."""
+    picked_by: dict[int, str] = {}
+    delivered: set[int] = set()
+    for e in events:
+        if e.event == "pick_up":
+            (v,) = e.victims
+            assert v not in delivered
+            picked_by[v] = e.robot_id
+        elif e.event == "dropped":
+            for v in e.victims:
+                assert picked_by.pop(v) == e.robot_id
+        elif e.event == "drop_off":
+            assert e.count == len(e.victims)
+            for v in e.victims:
+                assert picked_by.pop(v) == e.robot_id
+                assert v not in delivered
+                delivered.add(v)
+    assert len(delivered) == rescued
+
+
+@pytest.mark.parametrize("name", ["3C3O-C", "default"])
+def test_robots_on_the_bus_rescue_and_the_log_agrees_with_the_score(name):
+    live = LiveInProcess(load_scenario(name).with_duration(90.0), seed=2)
+    events = logged(live)
+    live.run(90.0)
+    live.bus.pump()
+    score = live.service.score()
+    assert score.rescued > 10
+    assert score.rescued == sum(score.rescued_by.values())
+    check_log_against_score(events, score.rescued)
+
+
+def test_a_robot_that_goes_away_puts_down_what_it_carried_and_nothing_counts_twice():
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(200.0), seed=1)
+    events = logged(live)
+    for _ in range(400):
+        live.run(0.5)
+        if len(live.nodes["c001"].brain.beliefs.load) >= 3:
+            break
+    carried = sorted(live.nodes["c001"].brain.beliefs.load)
+    assert len(carried) >= 3
+    gone = live.nodes.pop("c001")
+    gone.close()
+    live.service.robot_present("c001", False)
+    live.bus.pump()
+    assert [e.victims for e in events if e.event == "dropped"] == [tuple(carried)]
+    assert all(live.service.world.status[v] == 0 for v in carried)  # waiting again, where it was
+    where = (live.service.states.get("c001") or gone.state())
+    live.run(150.0)
+    live.bus.pump()
+    score = live.service.score()
+    check_log_against_score(events, score.rescued)
+    assert "c001" not in {e.robot_id for e in events if e.event == "drop_off" and e.stamp_s > 0
+                          and e.stamp_s >= max(x.stamp_s for x in events if x.event == "dropped")}
+    assert any(live.service.world.status[v] == 2 for v in carried), "another robot fetched what it left"
+    assert np.isfinite(where.x_m)
+
+
+def test_a_command_on_the_bus_is_acknowledged_by_every_robot_it_names():
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    acks = []
+    live.bus.subscribe(keys.ALL_ACKS, lambda key, a: acks.append(a))
+    live.run(5.0)
+    live.bus.publish(keys.robot_cmd("carrier"), Command(command_id="p1", verb="pause", target="carrier", operator="op"))
+    live.bus.pump()
+    live.run(2.0)
+    live.bus.pump()
+    accepted = sorted(a.robot_id for a in acks if a.command_id == "p1" and a.status == "accepted")
+    done = sorted(a.robot_id for a in acks if a.command_id == "p1" and a.status == "done")
+    assert accepted == done == ["c000", "c001", "c002"]
+    assert all(a.operator == "op" for a in acks)
+    held = {r: live.nodes[r].body.xy.copy() for r in accepted}
+    live.run(5.0)
+    assert all(np.array_equal(live.nodes[r].body.xy, held[r]) for r in accepted)
+    assert all(live.nodes[r].state().operator_mode == "paused" for r in accepted)
+
+
+def test_without_the_world_a_robot_holds_and_says_so():
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    events = logged(live)
+    live.run(20.0)
+    node = live.nodes["c000"]
+    node.world_present(False)
+    live.run(1.0)
+    held = node.body.xy.copy()
+    live.run(5.0)
+    assert np.array_equal(node.body.xy, held)
+    assert node.state().need == "world lost"
+    assert [e.robot_id for e in events if e.event == "world_lost"] == ["c000"]
+    node.world_present(True)
+    live.run(5.0)
+    assert node.state().need != "world lost"
+    assert [e.robot_id for e in events if e.event == "world_back"] == ["c000"]

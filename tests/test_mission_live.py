@@ -1,0 +1,174 @@
+"""Whole-stack missions: real processes, real Zenoh on loopback, at 20x real time, seconds of wall time."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mission_harness import ROOT, free_port, hrt, kill_all, pid_of, processes_of, read_json, start, wait_for
+from test_live_parts import check_log_against_score
+
+from hrt.mission_log import read_log
+
+pytestmark = pytest.mark.timeout(240)
+
+
+def mission_argv(mission: str, port: int, out, duration_s: float, speed: float = 20.0,
+                 scenario: str = "3C3O-C") -> list[str]:
+    return hrt("mission", "--scenario", scenario, "--uav-model", "kinematic", "--speed", str(speed),
+               "--duration", str(duration_s), "--headless", "--listen", f"tcp/127.0.0.1:{port}", "--out", str(out),
+               "--mission", mission)
+
+
+def test_a_whole_mission_rescues_and_its_log_agrees_with_the_score(tmp_path):
+    mission = f"whole{os.getpid()}"
+    done = subprocess.run(mission_argv(mission, free_port(), tmp_path, 80.0), capture_output=True, text=True,
+                          timeout=200, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    results = read_json(tmp_path / "results.json")
+    assert results["end"] == "duration reached"
+    assert results["rescued"] > 5
+    assert sorted(results["robots"]) == ["c000", "c001", "c002", "o000", "o001", "o002"]
+    assert sum(r["rescued"] for r in results["robots"].values()) == results["rescued"]
+    log = read_log(tmp_path / "mission.log")
+    assert log.bad_lines == []
+    check_log_against_score(log.events, results["rescued"])
+    kinds = {e.event for e in log.events}
+    assert {"mission_start", "robot_joined", "pick_up", "drop_off", "mission_end"} <= kinds
+    assert (tmp_path / "mission_map.png").stat().st_size > 10_000
+    assert processes_of(mission) == []
+
+
+def test_outside_tools_watch_and_command_a_live_mission_and_ctrl_c_ends_it_cleanly(tmp_path):
+    mission = f"tools{os.getpid()}"
+    port = free_port()
+    launcher = start(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out")
+    connect = ["--connect", f"tcp/127.0.0.1:{port}", "--mission", mission]
+    try:
+        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
+                 "the mission to start")
+        watch = subprocess.run([sys.executable, "examples/watch.py", *connect, "--seconds", "3"], capture_output=True,
+                               text=True, timeout=60, cwd=ROOT)
+        assert watch.returncode == 0, watch.stderr
+        lines = watch.stdout.splitlines()
+        assert {robot for robot in ("c000", "o002") if any(f" {robot} " in line for line in lines)} == {"c000", "o002"}
+        command = subprocess.run([sys.executable, "examples/command.py", "pause", "c000", *connect,
+                                  "--operator", "alice"], capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert command.returncode == 0, command.stderr
+        assert "c000: accepted" in command.stdout and "c000: done" in command.stdout
+        rejected = subprocess.run([sys.executable, "examples/command.py", "release", "c000", *connect],
+                                  capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert "c000: rejected: not estopped: nothing to release" in rejected.stdout
+        launcher.send_signal(signal.SIGINT)
+        assert launcher.wait(timeout=60) == 130
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        kill_all(mission)
+    results = read_json(tmp_path / "results.json")
+    assert results["interrupted"] is True and results["end"] == "interrupted"
+    assert results["robots"]["c000"]["commands_obeyed"] == 1
+    wait_for(lambda: processes_of(mission) == [], "every process of the mission to end", timeout_s=10)
+    log = read_log(tmp_path / "mission.log")
+    assert any(e.event == "ack" and e.robot_id == "c000" and "by alice" in e.detail for e in log.events)
+
+
+def test_a_robot_killed_mid_mission_is_seen_gone_and_nothing_counts_twice(tmp_path):
+    mission = f"kill{os.getpid()}"
+    launcher = start(mission_argv(mission, free_port(), tmp_path, 160.0), tmp_path / "mission.out")
+    try:
+        log_path = tmp_path / "mission.log"
+        wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 4, "pick-ups")
+        os.kill(pid_of(mission, "c001"), signal.SIGKILL)
+        assert launcher.wait(timeout=120) == 0
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        kill_all(mission)
+    log = read_log(tmp_path / "mission.log")
+    left = [e for e in log.events if e.event == "robot_left"]
+    assert [e.robot_id for e in left] == ["c001"]
+    results = read_json(tmp_path / "results.json")
+    check_log_against_score(log.events, results["rescued"])
+    assert results["rescued"] > 0
+
+
+def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tmp_path):
+    mission = f"world{os.getpid()}"
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    common = ["--mission", mission, "--connect", endpoint, "--scenario", "3C3O-C"]
+    log_path = tmp_path / "mission.log"
+    router = start([sys.executable, "-c", "import sys, time; from comms.zenoh_config import embedded_router_config, "
+                    "open_session; s = open_session(embedded_router_config([sys.argv[1]])); time.sleep(600)",
+                    endpoint, "--mission", mission], tmp_path / "router.out")
+    procs = [router]
+    try:
+        time.sleep(0.5)
+        world_argv = hrt("world", *common, "--speed", "20", "--duration", "200", "--log", str(log_path))
+        world = start(world_argv, tmp_path / "world.out")
+        procs.append(world)
+        robots = {r: start(hrt("robot", "--id", r, *common), tmp_path / f"{r}.out")
+                  for r in ("c000", "c001", "c002", "o000", "o001", "o002")}
+        procs += robots.values()
+        wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 3, "pick-ups")
+        world.kill()
+        world.wait()
+        before = read_log(log_path)
+        rescued_before = sum(e.count for e in before.events if e.event == "drop_off")
+        time.sleep(2.0)
+        assert all(p.poll() is None for p in robots.values())  # they wait for the world, they do not give up
+        resumed = start(hrt("world", *common, "--speed", "20", "--duration", "200", "--resume", str(log_path)),
+                        tmp_path / "resumed.out")
+        procs.append(resumed)
+        assert resumed.wait(timeout=120) == 0, (tmp_path / "resumed.out").read_text()
+        for p in robots.values():
+            assert p.wait(timeout=30) == 0
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        kill_all(mission)
+    after = read_log(log_path)
+    assert after.bad_lines in ([], [len(before.events) + 1])  # at most a line torn by the kill
+    kinds = [e.event for e in after.events]
+    assert "resumed" in kinds
+    final = read_json(tmp_path / "world_results.json")
+    check_log_against_score(after.events, final["rescued"])
+    assert final["rescued"] >= rescued_before
+    assert final["end"] == "duration reached"
+    lost = {r for r in robots if "world service gone" in (tmp_path / f"{r}.out").read_text()}
+    assert lost == set(robots)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--scenario", "nope"], "unknown scenario 'nope'"),
+    (["--listen", "tcp/127.0.0.1:99999"], "port must be 1-65535"),
+    (["--speed", "0"], "--speed must be a finite number > 0"),
+    (["--duration", "-5"], "--duration must be a finite number > 0"),
+])
+def test_bad_input_is_one_line_and_exit_2_with_nothing_left_running(tmp_path, args, message):
+    mission = f"bad{os.getpid()}"
+    done = subprocess.run(hrt("mission", "--headless", "--out", str(tmp_path), "--mission", mission, *args),
+                          capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 2
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert processes_of(mission) == []
+
+
+def test_a_taken_port_is_named(tmp_path):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        done = subprocess.run(hrt("mission", "--headless", "--out", str(tmp_path), "--listen", f"tcp/127.0.0.1:{port}"),
+                              capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 2
+    assert f"--listen tcp/127.0.0.1:{port}: the port is already taken" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
