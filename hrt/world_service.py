@@ -181,6 +181,8 @@ class WorldService:
         return sighting_of(self.world, waiting, gone)
 
     def _on_rule(self, key: str, r: RuleRequest) -> RuleReply:
+        if self.ended is not None:
+            return RuleReply(False, "the mission is over")  # the score is final: nothing counts after the end
         if r.robot_id not in self.robot_ids:
             return RuleReply(False, f"unknown robot {r.robot_id!r}")
         if not (math.isfinite(r.x_m) and math.isfinite(r.y_m)):
