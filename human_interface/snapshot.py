@@ -1,0 +1,60 @@
+"""What the console knows of the mission: the latest of every message it watches, as plain data.
+
+A :class:`MissionSnapshot` is fed the messages the console receives (:meth:`MissionSnapshot.take`) and read by the
+pure renderers of :mod:`human_interface.view`. It keeps the latest RobotState and TreeSnapshot per robot, the acks
+per command and the last ack per robot, the last mission events, the score, and the victims the teams reported.
+It does no I/O and reads no clock: every message carries its own stamp.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from hrt.messages import Ack, MissionConstants, MissionEvent, RobotState, Score, TreeSnapshot, VictimReport
+
+LOG_KEPT = 1000
+
+
+@dataclass(frozen=True)
+class KnownVictim:
+    victim_id: int
+    x_m: float
+    y_m: float
+    needs_supply: bool
+    reported_by: str
+
+
+@dataclass
+class MissionSnapshot:
+    constants: MissionConstants | None = None
+    states: dict[str, RobotState] = field(default_factory=dict)
+    trees: dict[str, TreeSnapshot] = field(default_factory=dict)
+    acks: dict[str, dict[str, list[Ack]]] = field(default_factory=dict)  # command id -> robot -> its acks, in order
+    last_ack: dict[str, Ack] = field(default_factory=dict)  # robot -> its latest ack
+    log: deque[MissionEvent] = field(default_factory=lambda: deque(maxlen=LOG_KEPT))
+    score: Score | None = None
+    victims: dict[int, KnownVictim] = field(default_factory=dict)
+
+    def take(self, message: object) -> None:
+        """Fold one received message in (types the snapshot does not keep are ignored)."""
+        if isinstance(message, RobotState):
+            self.states[message.robot_id] = message
+        elif isinstance(message, TreeSnapshot):
+            self.trees[message.robot_id] = message
+        elif isinstance(message, Ack):
+            self.acks.setdefault(message.command_id, {}).setdefault(message.robot_id, []).append(message)
+            self.last_ack[message.robot_id] = message
+        elif isinstance(message, MissionEvent):
+            self.log.append(message)
+        elif isinstance(message, Score):
+            self.score = message
+        elif isinstance(message, VictimReport):
+            for victim_id, (x_m, y_m), needs in zip(message.victim_ids, message.xy_m, message.needs_supply):
+                self.victims[victim_id] = KnownVictim(victim_id, x_m, y_m, needs, message.robot_id)
+        elif isinstance(message, MissionConstants):
+            self.constants = message
+
+    def kinds(self) -> dict[str, str]:
+        """Robot id -> kind, for every robot seen."""
+        return {robot_id: state.kind for robot_id, state in self.states.items()}
