@@ -26,8 +26,7 @@ import json
 import re
 from collections.abc import Iterable
 from pathlib import Path
-
-import zenoh
+from typing import TYPE_CHECKING
 
 from hrt.errors import UserInputError
 
@@ -40,6 +39,9 @@ _ZENOH_DEFAULT_LEASE_MS = 10000
 
 _HOSTNAME = re.compile(r"^(?=.{1,253}$)([A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)(\.[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*$")
 _MISSION = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+
+if TYPE_CHECKING:  # zenoh is imported where a config is built, so that adding the flags to a parser stays light
+    import zenoh
 
 
 def validate_endpoint(endpoint: str) -> str:
@@ -128,6 +130,8 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, default_mode: str = "pe
 
 def load_config_file(path: str | Path) -> zenoh.Config:
     """The Zenoh config in a JSON5 file; UserInputError naming the file if it cannot be read."""
+    import zenoh
+
     path = Path(path)
     if not path.is_file():
         raise UserInputError(f"Zenoh config file {str(path)!r} does not exist")
@@ -146,6 +150,8 @@ def build_config(
     default_mode: str = "peer",
 ) -> zenoh.Config:
     """A Zenoh config from the file (if any), hrt's defaults (see the module docstring), then these settings."""
+    import zenoh
+
     if mode is not None and mode not in MODES:
         raise UserInputError(f"bad Zenoh mode {mode!r}: expected one of {', '.join(MODES)}")
     connect = [validate_endpoint(e) for e in connect]
@@ -199,6 +205,8 @@ def open_session(config: zenoh.Config) -> zenoh.Session:
 
     The caller owns the session: use it as a context manager (``with open_session(c) as session:``).
     """
+    import zenoh
+
     try:
         return zenoh.open(config)
     except zenoh.ZError as exc:

@@ -24,6 +24,7 @@ COMMANDS: dict[str, str] = {
     "experiment": "hrt.commands.experiment",
     "tree": "hrt.commands.tree",
     "uav": "vehicles.uav.command",
+    "console": "human_interface.command",
 }
 
 

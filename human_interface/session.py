@@ -1,0 +1,248 @@
+"""The console's engine: it runs parsed commands against a mission over a bus, without any terminal.
+
+An :class:`OperatorSession` subscribes to what the operator watches (robot states, trees and acks, the log, the
+score, victim reports) into a :class:`~human_interface.snapshot.MissionSnapshot`, sends orders on
+``robot/<target>/cmd`` with the operator's name and a fresh command id, and writes every line the operator
+should read through ``emit``: each ack as it comes (accepted / rejected with the reason / done, per robot), one
+line per command whose targeted robots stay silent past ``ack_timeout_s``, and the answers to views.
+
+Nothing blocks but :meth:`OperatorSession.poll` (at most its ``timeout_s``): ``wait`` and ``expect ... within``
+start a timer that later polls finish, so a terminal front end keeps drawing while one runs and a script front
+end polls until :meth:`OperatorSession.busy` is False. Time is the given Clock (real seconds by default).
+
+No mission reachable: the session may start without a bus (``bus=None``) and with ``connect`` to retry; while
+there is no bus, or ``link_up(bus)`` says the router is gone, an order prints one line and nothing is sent.
+"""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from hrt import keys
+from hrt.bus import Bus
+from hrt.clock import Clock, WallClock
+from hrt.messages import (
+    VERBS, Ack, ConstantsRequest, MissionConstants, MissionEvent, RobotState, Score, TreeSnapshot, VictimReport,
+)
+from human_interface import view
+from human_interface.acks import DEFAULT_ACK_TIMEOUT_S, AckTracker
+from human_interface.commands import (
+    Expect, Order, ParseError, Quit, Roster, ShowHelp, ShowLog, ShowMap, ShowStatus, ShowTree, Wait, help_text,
+    mode_matches, parse,
+)
+from human_interface.snapshot import MissionSnapshot
+
+CONSTANTS_TIMEOUT_S = 0.5
+RECONNECT_EVERY_S = 2.0
+
+# what the console watches: key -> the type it carries
+WATCHED: dict[str, type] = {
+    keys.ALL_STATES: RobotState, keys.ALL_TREES: TreeSnapshot, keys.ALL_ACKS: Ack, keys.LOG: MissionEvent,
+    keys.WORLD_SCORE: Score, keys.ALL_VICTIM_REPORTS: VictimReport,
+}
+
+
+def _pattern(key: str) -> str:
+    parts = key.split("/")
+    if parts[0] == "robot" and len(parts) == 3:
+        return f"robot/*/{parts[2]}"
+    if parts[0] == "team" and len(parts) == 4:
+        return keys.ALL_VICTIM_REPORTS
+    return key
+
+
+# what a line did (OperatorSession.execute)
+DONE, BAD, QUIT, STARTED = "done", "bad", "quit", "started"
+
+
+@dataclass
+class _Timer:
+    """A running ``wait`` or ``expect ... within``."""
+
+    command: Wait | Expect
+    deadline_s: float
+
+
+class OperatorSession:
+    def __init__(
+        self,
+        bus: Bus | None,
+        operator: str,
+        emit: Callable[[str], None],
+        constants: MissionConstants | None = None,
+        clock: Clock | None = None,
+        ack_timeout_s: float = DEFAULT_ACK_TIMEOUT_S,
+        link_up: Callable[[Bus], bool] | None = None,
+        connect: Callable[[], Bus] | None = None,
+        where: str = "the mission",
+    ) -> None:
+        if not operator:
+            raise ValueError("an operator session needs the operator's name")
+        self.operator = operator
+        self.emit = emit
+        self.snapshot = MissionSnapshot(constants=constants)
+        self.clock = clock or WallClock(speed=1.0)
+        self.tracker = AckTracker(ack_timeout_s)
+        self.where = where
+        self.failed: list[str] = []  # expectations that failed
+        self.bad_lines = 0
+        self.sent = 0
+        self._link_up = link_up or (lambda _bus: True)
+        self._owned: list[Bus] = []  # buses this session opened through ``connect``
+        self._connect = connect
+        self._next_connect_s = 0.0
+        self._tag = uuid.uuid4().hex[:6]  # command ids unique across consoles
+        self._timer: _Timer | None = None
+        self._subscriptions: list[Any] = []
+        self.bus: Bus | None = None
+        if bus is not None:
+            self._attach(bus)
+
+    # -- the bus ---------------------------------------------------------------------------------------------
+
+    def _attach(self, bus: Bus) -> None:
+        self.bus = bus
+        take = self._take
+        for key in WATCHED:
+            self._subscriptions.append(bus.subscribe(key, take))
+
+    def _take(self, key: str, message: object) -> None:
+        kind = WATCHED.get(_pattern(key))
+        if kind is None or not isinstance(message, kind):
+            return  # a valid message of another type on a watched key: not what this key carries
+        self.snapshot.take(message)
+        if isinstance(message, Ack):
+            self.emit(self.tracker.on_ack(message))
+
+    def reachable(self) -> bool:
+        if self.bus is None and self._connect is not None and self.clock.now_s() >= self._next_connect_s:
+            self._next_connect_s = self.clock.now_s() + RECONNECT_EVERY_S
+            try:
+                bus = self._connect()
+                self._owned.append(bus)
+                self._attach(bus)
+                self.emit(f"connected to {self.where}")
+            except Exception:  # noqa: BLE001 - any failure to connect means: still unreachable
+                pass
+        return self.bus is not None and self._link_up(self.bus)
+
+    def roster(self) -> Roster:
+        return Roster(self.snapshot.kinds())
+
+    def _constants(self) -> MissionConstants | None:
+        if self.snapshot.constants is None and self.bus is not None:
+            reply = self.bus.request(keys.WORLD_CONSTANTS, ConstantsRequest(robot_id=self.operator), CONSTANTS_TIMEOUT_S)
+            if isinstance(reply, MissionConstants):
+                self.snapshot.constants = reply
+        return self.snapshot.constants
+
+    # -- the loop ----------------------------------------------------------------------------------------------
+
+    def poll(self, timeout_s: float = 0.0) -> None:
+        """Take in what arrived (waiting up to ``timeout_s`` for it), report silent robots, advance a timer."""
+        if self.bus is not None:
+            self.bus.pump(timeout_s=timeout_s)
+        elif timeout_s > 0:
+            self.clock.sleep_until(self.clock.now_s() + timeout_s)
+            self.reachable()
+        now_s = self.clock.now_s()
+        for line in self.tracker.overdue(now_s):
+            self.emit(line)
+        timer = self._timer
+        if timer is None:
+            return
+        if isinstance(timer.command, Expect) and self._expect_met(timer.command):
+            self._timer = None
+            self.emit(f"ok: {timer.command.text()}")
+        elif now_s >= timer.deadline_s:
+            self._timer = None
+            if isinstance(timer.command, Expect):
+                self._fail(timer.command)
+
+    def busy(self) -> bool:
+        """A ``wait`` or ``expect ... within`` is running."""
+        return self._timer is not None
+
+    def outstanding(self) -> bool:
+        """Some robot still owes an answer to a command sent (before its deadline)."""
+        return self.tracker.outstanding()
+
+    # -- one line --------------------------------------------------------------------------------------------
+
+    def execute(self, line: str) -> str:
+        """Run one line: DONE, BAD (its one-line error was emitted; nothing else changed), QUIT or STARTED (a timer)."""
+        first = line.split(maxsplit=1)[0].lower() if line.split() else ""
+        if first in VERBS and not self.reachable():
+            self.bad_lines += 1
+            self.emit(f"no mission reachable at {self.where}: nothing sent")
+            return BAD
+        constants = self._constants() if first == "goto" else self.snapshot.constants
+        parsed = parse(line, self.roster(), constants)
+        if parsed is None:
+            return DONE
+        if isinstance(parsed, ParseError):
+            self.bad_lines += 1
+            self.emit(parsed.message)
+            return BAD
+        if isinstance(parsed, Order):
+            self.send(parsed)
+        elif isinstance(parsed, ShowTree):
+            self.emit(view.tree_view(self.snapshot, parsed.robot))
+        elif isinstance(parsed, ShowStatus):
+            for text in view.status_lines(self.snapshot, parsed.robot):
+                self.emit(text)
+        elif isinstance(parsed, ShowMap):
+            self.emit(view.area_map(self.snapshot))
+        elif isinstance(parsed, ShowLog):
+            for text in view.log_lines(self.snapshot, parsed.lines):
+                self.emit(text)
+        elif isinstance(parsed, ShowHelp):
+            for text in help_text(parsed.topic):
+                self.emit(text)
+        elif isinstance(parsed, Wait):
+            self._timer = _Timer(parsed, self.clock.now_s() + parsed.seconds)
+            return STARTED
+        elif isinstance(parsed, Expect):
+            if self._expect_met(parsed):
+                self.emit(f"ok: {parsed.text()}")
+            elif parsed.within_s > 0:
+                self._timer = _Timer(parsed, self.clock.now_s() + parsed.within_s)
+                return STARTED
+            else:
+                self._fail(parsed)
+        elif isinstance(parsed, Quit):
+            return QUIT
+        return DONE
+
+    def send(self, order: Order) -> str:
+        """Publish ``order`` (the console must be connected) and expect an answer from every robot it targets."""
+        assert self.bus is not None
+        self.sent += 1
+        command_id = f"{self.operator}-{self._tag}-{self.sent}"
+        robots = self.roster().members(order.target)
+        self.tracker.expect(command_id, order.text(), robots, self.clock.now_s())
+        self.bus.publish(keys.robot_cmd(order.target), order.message(command_id, self.operator))
+        self.emit(f"sent {order.text()} ({command_id}) to {', '.join(robots)}")
+        return command_id
+
+    def _expect_met(self, expect: Expect) -> bool:
+        state = self.snapshot.states.get(expect.robot)
+        return state is not None and mode_matches(expect.mode, state.operator_mode, state.body_mode)
+
+    def _fail(self, expect: Expect) -> None:
+        state = self.snapshot.states.get(expect.robot)
+        now = "no state" if state is None else f"operator {state.operator_mode or 'free'}, body {state.body_mode}"
+        line = f"expectation failed: {expect.text()} ({expect.robot} is {now})"
+        self.failed.append(line)
+        self.emit(line)
+
+    def close(self) -> None:
+        for subscription in self._subscriptions:
+            subscription.close()
+        self._subscriptions.clear()
+        for bus in self._owned:
+            bus.close()  # type: ignore[attr-defined]
+        self._owned.clear()
