@@ -1,0 +1,252 @@
+"""Who may command: a mission's credentials, and the Zenoh router and client config that enforce them.
+
+Zenoh does the enforcing (STACK.md measured both on the embedded Python router):
+
+* **user/password authentication** (``transport/auth/usrpwd``): the router holds a dictionary file of
+  ``user:password`` lines; a session without a listed user and its password cannot open a link to it
+  (``zenoh.open`` fails with "Unable to connect").
+* **access control** (``access_control``, ``default_permission: "deny"``): every authenticated user may declare
+  subscribers, queryables and liveliness tokens, query and reply, and receive anything under ``hrt/**``; only
+  users of role ``operator`` may *put* on ``hrt/*/robot/*/cmd``. Robots and the world may put only on the keys
+  they publish (:data:`NON_OPERATOR_PUT_KEYS`). A denied put is dropped by the router: no robot ever sees it.
+
+The mission's credentials live in one JSON file, mode 0600 (:func:`create_credentials`, :func:`load_credentials`,
+:func:`add_operator`), beside the router's dictionary file (also 0600)::
+
+    {"mission": "default", "dictionary_file": "credentials.users",
+     "users": {"operator": {"role": "operator", "password": "..."}, "world": {...}, "robot": {...}, "router": {...}}}
+
+Config fragments: :func:`router_auth_settings` for the router (``hrt mission``'s embedded one, or an ordinary
+router's JSON5 file) and :func:`client_auth_settings` for one user; :func:`apply_settings` inserts either into a
+``zenoh.Config``. ACL settings are read when the router starts: a user added later needs a router restart.
+
+What the operator can see of refused attempts: Zenoh reports each message the ACL refuses only in the router's
+own log, at TRACE level of target :data:`ACL_LOG_TARGET` ("... Username(robot) ... is unauthorized to Put
+(ingress) on hrt/m/robot/r1/cmd"), which also logs every allowed message. A router process started with
+``RUST_LOG=`` :data:`ACL_LOG_FILTER` (and ``zenoh.init_log_from_env_or``) writes those lines to its stdout
+(where zenoh-python's log goes);
+:func:`count_denials` reads them into counts per (user, message, key) that the launcher can publish as
+mission events. The router also weighs a prefix that a session declares (a subscriber on ``hrt/m/robot/**``
+logs one put and one delete on ``hrt/m/robot``, though nothing was sent): count the keys of interest, such as
+those ending in ``/cmd``. A session without credentials leaves nothing in the router's log (the refusal is in the
+handshake); its own ``zenoh.open`` fails.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import secrets
+import stat
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hrt.errors import UserInputError
+from hrt.keys import check_chunk
+
+ROLES = ("operator", "robot", "world", "router")
+ROUTER_USER = "router"
+PASSWORD_BYTES = 24
+ACL_LOG_TARGET = "zenoh::net::routing::interceptor::access_control"
+ACL_LOG_FILTER = f"error,{ACL_LOG_TARGET}=trace"
+STATE_DIR_ENV = "HRT_STATE_DIR"
+
+# what robots and the world put (keys relative to hrt/<mission>/); everything but robot/*/cmd
+NON_OPERATOR_PUT_KEYS: tuple[str, ...] = (
+    "robot/*/state", "robot/*/tree", "robot/*/ack", "team/**", "world/**", "human/**", "log",
+)
+_EVERYONE_MESSAGES = ("declare_subscriber", "declare_queryable", "query", "reply", "liveliness_token",
+                      "declare_liveliness_subscriber", "liveliness_query")
+
+
+@dataclass(frozen=True)
+class User:
+    role: str
+    password: str
+
+
+@dataclass(frozen=True)
+class MissionCredentials:
+    path: Path
+    mission: str
+    dictionary_file: Path
+    users: Mapping[str, User]
+
+    def of_role(self, role: str) -> tuple[str, ...]:
+        return tuple(sorted(name for name, user in self.users.items() if user.role == role))
+
+    def user(self, name: str) -> User:
+        if name not in self.users:
+            raise UserInputError(f"user {name!r} is not in the mission's credentials {str(self.path)!r} "
+                                 f"(users: {', '.join(sorted(self.users))})")
+        return self.users[name]
+
+
+def default_credentials_path(mission: str) -> Path:
+    """Where ``hrt mission`` keeps a mission's credentials: ``$HRT_STATE_DIR`` or ``~/.local/state/hrt``."""
+    base = Path(os.environ.get(STATE_DIR_ENV) or Path.home() / ".local" / "state" / "hrt")
+    return base / check_chunk(mission, "mission name") / "credentials.json"
+
+
+def _password() -> str:
+    return secrets.token_urlsafe(PASSWORD_BYTES)
+
+
+def _write_private(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
+        handle.write(text)
+    os.chmod(path, 0o600)  # also when the file was there before with wider permissions
+
+
+def _check_user(name: str) -> str:
+    check_chunk(name, "user name")
+    if ":" in name:
+        raise ValueError(f"user name {name!r} cannot contain ':'")
+    return name
+
+
+def create_credentials(
+    path: str | Path,
+    mission: str,
+    operators: Iterable[str] = ("operator",),
+    robots: Iterable[str] = ("robot",),
+    world: Iterable[str] = ("world",),
+) -> MissionCredentials:
+    """Write a new credentials file (0600) and the router's dictionary file beside it, with random passwords.
+
+    Robots may share one user or have one each; every name must be unique across roles.
+    """
+    path = Path(path)
+    users: dict[str, User] = {}
+    for role, names in (("operator", operators), ("robot", robots), ("world", world), ("router", (ROUTER_USER,))):
+        for name in names:
+            if _check_user(name) in users:
+                raise ValueError(f"user {name!r} is named twice")
+            users[name] = User(role, _password())
+    if not any(u.role == "operator" for u in users.values()):
+        raise ValueError("a mission needs at least one operator")
+    credentials = MissionCredentials(path, mission, path.with_suffix(".users"), users)
+    _save(credentials)
+    return credentials
+
+
+def add_operator(path: str | Path, name: str) -> str:
+    """Add operator ``name`` to the credentials at ``path`` (and the dictionary file); its new password.
+
+    The router reads the dictionary and the access rules when it starts: restart the mission to let it in.
+    """
+    credentials = load_credentials(path)
+    if _check_user(name) in credentials.users:
+        raise UserInputError(f"user {name!r} is already in {str(credentials.path)!r}")
+    password = _password()
+    users = {**credentials.users, name: User("operator", password)}
+    _save(MissionCredentials(credentials.path, credentials.mission, credentials.dictionary_file, users))
+    return password
+
+
+def _save(credentials: MissionCredentials) -> None:
+    document = {
+        "mission": credentials.mission,
+        "dictionary_file": credentials.dictionary_file.name,
+        "users": {name: {"role": u.role, "password": u.password} for name, u in sorted(credentials.users.items())},
+    }
+    _write_private(credentials.dictionary_file,
+                   "".join(f"{name}:{u.password}\n" for name, u in sorted(credentials.users.items())))
+    _write_private(credentials.path, json.dumps(document, indent=2) + "\n")
+
+
+def load_credentials(path: str | Path) -> MissionCredentials:
+    """The credentials in ``path``; UserInputError naming the file and the problem."""
+    path = Path(path)
+    where = repr(str(path))
+    try:
+        mode = path.stat().st_mode
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UserInputError(f"credentials file {where} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserInputError(f"cannot read credentials file {where}: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise UserInputError(f"credentials file {where} is not JSON: {exc.msg} (line {exc.lineno})") from None
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise UserInputError(f"credentials file {where} is readable by others (mode {stat.S_IMODE(mode):o}): chmod 600 it")
+    try:
+        users = {}
+        for name, entry in document["users"].items():
+            if entry["role"] not in ROLES or not isinstance(entry["password"], str) or not entry["password"]:
+                raise ValueError(f"user {name!r} needs a role ({', '.join(ROLES)}) and a password")
+            users[_check_user(name)] = User(entry["role"], entry["password"])
+        dictionary = path.parent / str(document["dictionary_file"])
+        mission = str(document["mission"])
+    except (KeyError, TypeError, AttributeError, ValueError) as exc:
+        detail = f"missing field {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise UserInputError(f"bad credentials file {where}: {detail}") from None
+    return MissionCredentials(path, mission, dictionary, users)
+
+
+def _prefixed(keys: Iterable[str]) -> list[str]:
+    return [f"hrt/*/{k}" for k in keys]
+
+
+def access_control(credentials: MissionCredentials) -> dict[str, Any]:
+    """The router's ``access_control`` section (see the module docstring for what it allows)."""
+    subjects = [{"id": role, "usernames": list(credentials.of_role(role))}
+                for role in ROLES if credentials.of_role(role)]
+    rules = [
+        {"id": "operators put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
+         "key_exprs": ["hrt/**"]},
+        {"id": "others put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
+         "key_exprs": _prefixed(NON_OPERATOR_PUT_KEYS)},
+        {"id": "receive", "permission": "allow", "flows": ["egress"], "messages": ["put", "delete"],
+         "key_exprs": ["hrt/**"]},
+        {"id": "declare and query", "permission": "allow", "flows": ["ingress", "egress"],
+         "messages": list(_EVERYONE_MESSAGES), "key_exprs": ["hrt/**"]},
+    ]
+    policies = []
+    for subject in subjects:
+        put_rule = "operators put" if subject["id"] in ("operator", "router") else "others put"
+        policies.append({"id": f"{subject['id']}s", "subjects": [subject["id"]],
+                         "rules": [put_rule, "receive", "declare and query"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+def router_auth_settings(credentials: MissionCredentials) -> dict[str, Any]:
+    """Config settings (key -> value) that make a router check every user and apply :func:`access_control`."""
+    router = credentials.user(ROUTER_USER) if ROUTER_USER in credentials.users else User("router", _password())
+    return {
+        "transport/auth/usrpwd": {"dictionary_file": str(credentials.dictionary_file.resolve()),
+                                  "user": ROUTER_USER, "password": router.password},
+        "access_control": access_control(credentials),
+    }
+
+
+def client_auth_settings(credentials: MissionCredentials, user: str) -> dict[str, Any]:
+    """Config settings that let a session log in to the mission's router as ``user``."""
+    return {"transport/auth/usrpwd": {"user": user, "password": credentials.user(user).password}}
+
+
+def apply_settings(config: Any, settings: Mapping[str, Any]) -> Any:
+    """Insert ``settings`` into a ``zenoh.Config`` (returned for chaining)."""
+    for key, value in settings.items():
+        config.insert_json5(key, json.dumps(value))
+    return config
+
+
+_DENIED = re.compile(r"Username\((?P<user>[^)]*)\).* is unauthorized to (?P<message>[A-Za-z ]+?) \((?P<flow>\w+)\) on (?P<key>\S+)")
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def count_denials(lines: Iterable[str]) -> Counter[tuple[str, str, str]]:
+    """(user, message, key) -> how many times the router's ACL refused it, from the router's TRACE log lines."""
+    counts: Counter[tuple[str, str, str]] = Counter()
+    for line in lines:
+        match = _DENIED.search(_ANSI.sub("", line))
+        if match and match["flow"] == "ingress":
+            counts[(match["user"], match["message"].lower(), match["key"])] += 1
+    return counts

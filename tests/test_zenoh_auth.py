@@ -1,0 +1,183 @@
+"""Who may command: the credentials file, and a real router (its own process, on a free loopback port) enforcing it."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+import subprocess
+import sys
+import textwrap
+import threading
+
+import pytest
+from zenoh_harness import eventually, free_tcp_endpoint
+
+from comms.zenoh_auth import (
+    ACL_LOG_FILTER, add_operator, apply_settings, client_auth_settings, count_denials, create_credentials,
+    default_credentials_path, load_credentials,
+)
+from comms.zenoh_config import build_config, open_session
+from hrt.errors import UserInputError
+
+ATTEMPTS = 2000
+
+
+def test_the_credentials_file_and_the_dictionary_are_private_and_read_back(tmp_path):
+    path = tmp_path / "m" / "credentials.json"
+    made = create_credentials(path, "m", operators=("alice",), robots=("c1", "o1"))
+    for file in (path, made.dictionary_file):
+        assert stat.S_IMODE(file.stat().st_mode) == 0o600
+    loaded = load_credentials(path)
+    assert loaded.users == made.users and loaded.of_role("robot") == ("c1", "o1") and loaded.of_role("operator") == ("alice",)
+    passwords = [u.password for u in loaded.users.values()]
+    assert len(set(passwords)) == len(passwords) and all(len(p) >= 24 for p in passwords)
+    lines = made.dictionary_file.read_text().splitlines()
+    assert f"alice:{loaded.users['alice'].password}" in lines and len(lines) == len(loaded.users)
+    password = add_operator(path, "bob")
+    again = load_credentials(path)
+    assert again.users["bob"].role == "operator" and again.users["bob"].password == password
+    assert f"bob:{password}" in made.dictionary_file.read_text().splitlines()
+    assert again.users["alice"] == loaded.users["alice"]
+
+
+def test_bad_credentials_files_get_one_line(tmp_path):
+    path = tmp_path / "credentials.json"
+    with pytest.raises(UserInputError, match="does not exist"):
+        load_credentials(path)
+    path.write_text("{nope")
+    os.chmod(path, 0o600)
+    with pytest.raises(UserInputError, match="is not JSON"):
+        load_credentials(path)
+    path.write_text(json.dumps({"mission": "m", "dictionary_file": "x", "users": {"a": {"role": "king", "password": "p"}}}))
+    with pytest.raises(UserInputError, match="user 'a' needs a role"):
+        load_credentials(path)
+    path.write_text(json.dumps({"mission": "m", "users": {}}))
+    with pytest.raises(UserInputError, match="missing field 'dictionary_file'"):
+        load_credentials(path)
+    create_credentials(path, "m")
+    os.chmod(path, 0o644)
+    with pytest.raises(UserInputError, match="readable by others"):
+        load_credentials(path)
+    os.chmod(path, 0o600)
+    with pytest.raises(UserInputError, match="already in"):
+        add_operator(path, "operator")
+    with pytest.raises(UserInputError, match="'nobody' is not in the mission's credentials"):
+        client_auth_settings(load_credentials(path), "nobody")
+    with pytest.raises(ValueError, match="named twice"):
+        create_credentials(tmp_path / "x.json", "m", operators=("a",), robots=("a",))
+    with pytest.raises(ValueError, match="at least one operator"):
+        create_credentials(tmp_path / "y.json", "m", operators=())
+
+
+def test_the_default_credentials_path_follows_the_state_dir(monkeypatch, tmp_path):
+    monkeypatch.setenv("HRT_STATE_DIR", str(tmp_path))
+    assert default_credentials_path("m1") == tmp_path / "m1" / "credentials.json"
+
+
+ROUTER = textwrap.dedent("""
+    import sys, zenoh
+    zenoh.init_log_from_env_or("error")
+    from comms.zenoh_auth import apply_settings, load_credentials, router_auth_settings
+    from comms.zenoh_config import build_config, open_session
+    config = apply_settings(build_config(mode="router", listen=[sys.argv[2]]), router_auth_settings(load_credentials(sys.argv[1])))
+    with open_session(config):
+        print("ready", flush=True)
+        sys.stdin.readline()
+""")
+
+
+@pytest.fixture
+def router(tmp_path):
+    """A mission router in its own process, its ACL log on stdout; yields (endpoint, credentials, stderr lines)."""
+    credentials = create_credentials(tmp_path / "credentials.json", "m", operators=("alice",), robots=("c1", "intruder"))
+    endpoint = free_tcp_endpoint()
+    process = subprocess.Popen([sys.executable, "-c", ROUTER, str(credentials.path), endpoint], stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               env={**os.environ, "RUST_LOG": ACL_LOG_FILTER})
+    log: list[str] = []  # Zenoh's log goes to the process's stdout
+    reader = threading.Thread(target=lambda: log.extend(process.stdout), daemon=True)
+    reader.start()
+    try:
+        eventually(lambda: "ready\n" in log or process.poll() is not None)
+        assert "ready\n" in log, "".join(log)
+        yield endpoint, credentials, log
+    finally:
+        process.stdin.close()
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+        reader.join(timeout=5)
+
+
+def session_as(endpoint, credentials, user):
+    config = build_config(mode="client", connect=[endpoint])
+    if user is not None:
+        apply_settings(config, client_auth_settings(credentials, user))
+    return open_session(config)
+
+
+def test_only_an_operator_can_command_and_the_router_log_counts_every_refused_attempt(router):
+    endpoint, credentials, log = router
+    with pytest.raises(UserInputError, match="cannot reach a Zenoh router"):
+        session_as(endpoint, credentials, None).close()  # no credentials: no link at all
+    received: list[str] = []
+    with session_as(endpoint, credentials, "c1") as robot, \
+            session_as(endpoint, credentials, "intruder") as intruder, \
+            session_as(endpoint, credentials, "alice") as operator:
+        subscriber = robot.declare_subscriber("hrt/m/robot/**", lambda s: received.append(str(s.key_expr)))
+        states: list[str] = []
+        watcher = operator.declare_subscriber("hrt/m/robot/*/state", lambda s: states.append(str(s.key_expr)))
+        # robots may still publish what they publish (their state): the ACL lets it through
+        eventually(lambda: states, pump=lambda: intruder.put("hrt/m/robot/intruder/state", b"{}"))
+        received.clear()
+        for target in ("c1", "all", "carrier"):
+            for _ in range(ATTEMPTS // 2 if target == "c1" else ATTEMPTS // 4):
+                intruder.put(f"hrt/m/robot/{target}/cmd", b'{"verb": "pause"}')
+        operator.put("hrt/m/robot/c1/cmd", b'{"verb": "resume"}')  # sent after the attempts, on the same router
+        eventually(lambda: "hrt/m/robot/c1/cmd" in received)
+        assert received == ["hrt/m/robot/c1/cmd"]  # the operator's one, none of the 2000
+        subscriber.undeclare()
+        watcher.undeclare()
+    eventually(lambda: sum(count_denials(log).values()) >= ATTEMPTS)
+    denials = count_denials(log)
+    puts = {key: n for (user, message, key), n in denials.items() if user == "intruder" and message == "put"}
+    assert puts == {"hrt/m/robot/c1/cmd": 1000, "hrt/m/robot/all/cmd": 500, "hrt/m/robot/carrier/cmd": 500}
+    assert not [d for d in denials if d[0] == "alice"], denials
+    # c1 sent no command; its subscription to hrt/m/robot/** makes the router weigh a put and a delete on the
+    # declared prefix hrt/m/robot once (no message was sent): that is all the log has of it
+    assert {d: n for d, n in denials.items() if d[0] == "c1"} in ({}, {("c1", "put", "hrt/m/robot"): 1,
+                                                                       ("c1", "delete", "hrt/m/robot"): 1})
+
+
+def test_counting_denials_reads_zenohs_trace_lines():
+    lines = [
+        "\x1b[2m2026-12-15T19:36:41Z\x1b[0m TRACE rx-1 zenoh::net::routing::interceptor::access_control: ab on "
+        "Interface(lo)+Username(robot)+Transport(Tcp)+ab is unauthorized to Put (ingress) on hrt/m/robot/r1/cmd",
+        "... Username(robot)+Transport(Tcp)+ab is unauthorized to Put (ingress) on hrt/m/robot/r1/cmd",
+        "... Username(robot)+Transport(Tcp)+ab is unauthorized to Declare Subscriber (ingress) on hrt/x",
+        "... Username(alice)+Transport(Tcp)+cd is authorized to Put (ingress) on hrt/m/robot/r1/cmd",
+        "... Username(robot)+Transport(Tcp)+ab is unauthorized to Put (egress) on hrt/m/robot/r1/cmd",
+    ]
+    assert count_denials(lines) == {("robot", "put", "hrt/m/robot/r1/cmd"): 2, ("robot", "declare subscriber", "hrt/x"): 1}
+
+
+def test_robots_and_the_world_still_do_what_they_need_under_the_access_rules(router):
+    endpoint, credentials, _log = router
+    with session_as(endpoint, credentials, "world") as world, session_as(endpoint, credentials, "c1") as robot, \
+            session_as(endpoint, credentials, "alice") as operator:
+        queryable = world.declare_queryable("hrt/m/world/constants", lambda q: q.reply(q.key_expr, b"constants"))
+        alive: list[str] = []
+        watch = operator.liveliness().declare_subscriber("hrt/m/alive/*", lambda s: alive.append(str(s.key_expr)),
+                                                         history=True)
+        token = robot.liveliness().declare_token("hrt/m/alive/c1")
+        acks: list[bytes] = []
+        ack_watch = operator.declare_subscriber("hrt/m/robot/c1/ack", lambda s: acks.append(s.payload.to_bytes()))
+        eventually(lambda: "hrt/m/alive/c1" in alive)
+        replies = [r.ok.payload.to_bytes() for r in robot.get("hrt/m/world/constants", timeout=5.0) if r.ok]
+        assert replies == [b"constants"]
+        eventually(lambda: acks, pump=lambda: robot.put("hrt/m/robot/c1/ack", b"ack"))
+        for entity in (token, watch, ack_watch, queryable):
+            entity.undeclare()
