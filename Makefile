@@ -23,6 +23,7 @@ run: $(STAMP)
 	$(BIN)/hrt theory && $(BIN)/hrt experiment --out out/
 
 test: $(TEST_STAMP)
+	@command -v tmux >/dev/null || (apt-get update && apt-get install -y tmux) || echo "tmux could not be installed: the terminal test of the console will be skipped"
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

@@ -158,6 +158,13 @@ def _run_terminal(bus, constants, operator, options: dict) -> int:
 
     bindings = KeyBindings()
 
+    @bindings.add("tab")
+    def _complete(event) -> None:
+        if entry.complete_state:
+            entry.complete_next()
+        else:
+            entry.start_completion(select_first=True)
+
     @bindings.add("c-x", eager=True)
     def _estop_all(event) -> None:
         emit("> estop all   (Ctrl-X)")
@@ -176,7 +183,7 @@ def _run_terminal(bus, constants, operator, options: dict) -> int:
         entry.reset()
 
     body = HSplit([
-        Window(FormattedTextControl(table_text), height=Dimension(preferred=12), wrap_lines=False),
+        Window(FormattedTextControl(table_text), height=lambda: Dimension.exact(_table_rows()), wrap_lines=False),
         Window(height=1, char="-"),
         Window(FormattedTextControl(output_text), wrap_lines=True),
         Window(BufferControl(entry, input_processors=[BeforeInput(f"{operator}> ")]), height=1),

@@ -181,3 +181,15 @@ def test_robots_and_the_world_still_do_what_they_need_under_the_access_rules(rou
         eventually(lambda: acks, pump=lambda: robot.put("hrt/m/robot/c1/ack", b"ack"))
         for entity in (token, watch, ack_watch, queryable):
             entity.undeclare()
+
+
+def test_hrt_console_logs_in_with_the_operators_credentials_and_refuses_a_robots(router):
+    endpoint, credentials, _log = router
+    hrt = [sys.executable, "-m", "hrt.cli", "console", "--connect", endpoint, "--credentials", str(credentials.path)]
+    as_robot = subprocess.run([*hrt, "--operator", "c1"], input="", capture_output=True, text=True, timeout=60)
+    assert as_robot.returncode == 2
+    assert as_robot.stderr.strip().endswith(f"user 'c1' in {str(credentials.path)!r} is not an operator")
+    as_operator = subprocess.run([*hrt, "--operator", "alice"], input="wait 0.1\n", capture_output=True, text=True,
+                                 timeout=60)
+    assert as_operator.returncode == 0, as_operator.stdout + as_operator.stderr
+    assert "cannot reach" not in as_operator.stdout
