@@ -23,6 +23,7 @@ run: $(STAMP)
 	$(BIN)/hrt theory && $(BIN)/hrt experiment --out out/
 
 test: $(TEST_STAMP)
+	@command -v tmux >/dev/null || (apt-get update && apt-get install -y tmux) || echo "tmux could not be installed: the terminal test of the console will be skipped"
 	$(BIN)/python -m pytest
 
 # MAVProxy as a second ground station (tests marked interop). Without its optional GUI and map dependencies

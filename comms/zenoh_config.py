@@ -25,10 +25,9 @@ import json
 import re
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import zenoh
-
-from comms.zenoh_flags import (  # noqa: F401  (the flags live apart so that a parser builds without zenoh)
+from comms.zenoh_flags import (  # noqa: F401  (the flags live apart: a parser builds without zenoh)
     DEFAULT_MISSION, MODES, PROTOCOLS, add_zenoh_arguments, validate_endpoint, validate_mission,
 )
 from hrt.errors import UserInputError
@@ -37,8 +36,14 @@ LEASE_MS = 1000
 KEEP_ALIVE_PER_LEASE = 4
 _ZENOH_DEFAULT_LEASE_MS = 10000
 
+if TYPE_CHECKING:  # zenoh is imported where a config is built, so that adding the flags to a parser stays light
+    import zenoh
+
+
 def load_config_file(path: str | Path) -> zenoh.Config:
     """The Zenoh config in a JSON5 file; UserInputError naming the file if it cannot be read."""
+    import zenoh
+
     path = Path(path)
     if not path.is_file():
         raise UserInputError(f"Zenoh config file {str(path)!r} does not exist")
@@ -57,6 +62,8 @@ def build_config(
     default_mode: str = "peer",
 ) -> zenoh.Config:
     """A Zenoh config from the file (if any), hrt's defaults (see the module docstring), then these settings."""
+    import zenoh
+
     if mode is not None and mode not in MODES:
         raise UserInputError(f"bad Zenoh mode {mode!r}: expected one of {', '.join(MODES)}")
     connect = [validate_endpoint(e) for e in connect]
@@ -110,6 +117,8 @@ def open_session(config: zenoh.Config) -> zenoh.Session:
 
     The caller owns the session: use it as a context manager (``with open_session(c) as session:``).
     """
+    import zenoh
+
     try:
         return zenoh.open(config)
     except zenoh.ZError as exc:
