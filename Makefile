@@ -19,7 +19,13 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@ $(STAMP)
 
+# The main job: the default live mission (3 JSBSim drones, 3 carriers, a supplier) as processes over an
+# embedded Zenoh router, 300 simulated seconds at 6x real time (about a minute), then its report.
 run: $(STAMP)
+	$(BIN)/hrt mission --headless --speed 6 --out out/mission
+
+# The paper: Section IV evaluated, then its simulation experiment (four scenarios x 10 trials).
+experiment: $(STAMP)
 	$(BIN)/hrt theory && $(BIN)/hrt experiment --out out/
 
 test: $(TEST_STAMP)

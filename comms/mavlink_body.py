@@ -329,7 +329,9 @@ class MavlinkBody:
         self.last_error = f"{refused.name}: {refused.result.value}"
         self._refusal = refused  # its detail (the vehicle's reason) is added by last_error, now or once it arrives
         self._faulted = True
-        self._refused_goal = self._goal
+        # A refusal "for now" (a take-off while the vehicle still settles on its gear, say) may be asked again
+        # by the next goto to the same goal; any other refusal is latched for that goal.
+        self._refused_goal = None if refused.result == CommandResult.TEMPORARILY_REJECTED else self._goal
         self._phase, self._pending, self._goal, self._accepted_goal = None, None, None, None
         self._charge = self._deferred_goto = None
 

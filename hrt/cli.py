@@ -29,6 +29,8 @@ COMMANDS: dict[str, str] = {
     "console": "human_interface.command",
     "world": "hrt.commands.world",
     "robot": "hrt.commands.robot",
+    "log": "hrt.commands.log",
+    "schema": "hrt.commands.schema",
 }
 
 

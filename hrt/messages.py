@@ -60,6 +60,8 @@ class VictimReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class Bid(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A robot asks its team's market for one of its best few victims (``team/<team>/bid``)."""
+
     SCHEMA: ClassVar[str] = "hrt.bid/1"
     robot_id: str
     task: Literal["carry", "supply"]
@@ -70,6 +72,8 @@ class Bid(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class Release(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A robot gives a task back, or says it is done (``team/<team>/release``)."""
+
     SCHEMA: ClassVar[str] = "hrt.release/1"
     robot_id: str
     task: Literal["carry", "supply"]
@@ -133,11 +137,15 @@ class MissionConstants(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class ConstantsRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A robot asks the world for the mission constants (and the team assignment, the start)."""
+
     SCHEMA: ClassVar[str] = "hrt.constants_request/1"
     robot_id: str
 
 
 class SenseRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A robot asks what its sensors see from (x, y) with its range (``world/sense``)."""
+
     SCHEMA: ClassVar[str] = "hrt.sense_request/1"
     robot_id: str
     x_m: float
@@ -173,6 +181,8 @@ class RuleRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class RuleReply(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The world's answer to a rule: yes or no, with the reason."""
+
     SCHEMA: ClassVar[str] = "hrt.rule_reply/1"
     ok: bool
     reason: str = ""
@@ -180,6 +190,8 @@ class RuleReply(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class Score(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The mission's score so far (``world/score``, on change)."""
+
     SCHEMA: ClassVar[str] = "hrt.score/1"
     rescued: int
     victims: int
@@ -214,6 +226,8 @@ class MissionStart(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class MissionEnd(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The mission is over (``world/end``): why, when, and the final score. Every robot holds and leaves."""
+
     SCHEMA: ClassVar[str] = "hrt.mission_end/1"
     reason: str
     stamp_s: float
@@ -230,6 +244,8 @@ class Tick(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class TickDone(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Lockstep over the bus: a node finished a step."""
+
     SCHEMA: ClassVar[str] = "hrt.tick_done/1"
     node_id: str
     step: int
@@ -258,6 +274,8 @@ AckStatus = Literal["accepted", "rejected", "done"]
 
 
 class Ack(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A robot's answer to a command (``robot/<id>/ack``): accepted, rejected (with the reason) or done."""
+
     SCHEMA: ClassVar[str] = "hrt.ack/1"
     command_id: str
     robot_id: str
