@@ -62,7 +62,15 @@ def open_node(args: argparse.Namespace, node_id: str, clock: Clock) -> Iterator[
         finally:
             presence.close()
     finally:
+        report_drops(bus, node_id)
         bus.close()
+
+
+def report_drops(bus: ZenohBus, node_id: str) -> None:
+    """One line per key: how many messages the bus dropped there, by reason (for the node's log)."""
+    for key, reasons in sorted(bus.dropped.items()):
+        counts = ", ".join(f"{reason} x{n}" for reason, n in sorted(reasons.items()))
+        log.warning("%s: dropped on %s%s: %s", node_id, bus.prefix, key, counts)
 
 
 class StopFlag:

@@ -306,3 +306,19 @@ class InMemoryEndpoint:
         for opened in self._opened:
             opened.close()
         self._opened.clear()
+
+
+def typed(kind: type | tuple[type, ...], callback: Callable[[str, Any], Any],
+          on_mismatch: Callable[[str, Any], None] | None = None) -> Callable[[str, Any], Any]:
+    """``callback`` for payloads of ``kind`` only: a well-formed message of another type on the key (a tool's
+    mistake, or a stranger's) is handed to ``on_mismatch`` (or dropped) and never reaches the callback. For a
+    service, the answer to a mismatched request is None (no reply)."""
+
+    def deliver(key: str, payload: Any) -> Any:
+        if isinstance(payload, kind):
+            return callback(key, payload)
+        if on_mismatch is not None:
+            on_mismatch(key, payload)
+        return None
+
+    return deliver

@@ -72,6 +72,7 @@ def report(watch: MissionWatch, meta: dict) -> dict:
             "rescued": (score.rescued_by.get(robot_id, 0) if score else 0),
             "commands_obeyed": obeyed.get(robot_id, 0),
             "final_energy_fraction": round(t.last.energy_fraction, 4) if t.last else None,
+            "states_heard": len(t.points),  # one per decision tick (2 Hz of mission time) when it keeps up
         }
     energy = sum(r["energy_percent"] for r in robots.values())
     return {

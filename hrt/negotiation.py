@@ -20,6 +20,8 @@ again; served, never). No victim is awarded to two robots. A carrier that knows 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hrt import keys
@@ -27,6 +29,21 @@ from hrt.bus import Bus
 from hrt.messages import Awards, Bid, ConflictGroup, Conflicts, Release
 
 __all__ = ["Awards", "Bid", "CollisionMonitor", "ConflictGroup", "Release", "TaskMarket", "right_of_way"]
+
+
+def conflict_group_valid(group: ConflictGroup) -> bool:
+    """Its lists line up (one energy, position and heading per member): what the brain may index."""
+    n = len(group.members)
+    return n > 0 and len(group.energy) == len(group.xy) == len(group.heading) == n and (
+        not group.first or group.first in group.members)
+
+
+def awards_valid(awards: Awards, victim_count: int) -> bool:
+    """Every victim it names is one of the mission's (0 .. victim_count - 1)."""
+    ids = [v for v in awards.won.values() if v is not None]
+    ids += [v for owned in awards.owned.values() for v in owned]
+    ids += [v for plan in awards.reserved.values() for v in plan]
+    return all(0 <= v < victim_count for v in ids) and set(awards.owned) <= {"carry", "supply"}
 
 
 def right_of_way(members: tuple[str, ...] | list[str], energy: tuple[float, ...] | list[float]) -> str:
@@ -118,13 +135,27 @@ class TaskMarket:
         self._owned = {task: np.zeros(victim_count, dtype=bool) for task in ("carry", "supply")}
         self.awarded_total = 0
         self._freed = False  # a release freed a victim since the last published result
+        self.refused = 0  # bids and releases that did not make sense (victims out of range, ...): dropped
         bus.subscribe(keys.team_bid(team), self._on_bid)
         bus.subscribe(keys.team_release(team), self._on_release)
 
     def _on_bid(self, key: str, bid: Bid) -> None:
+        if not isinstance(bid, Bid) or not self._valid_bid(bid):
+            self.refused += 1
+            return
         self._bids.append(bid)
 
+    def _valid_bid(self, bid: Bid) -> bool:
+        n = len(self._owned["carry"])
+        if len(bid.cost_s) != len(bid.victims) or (bid.round_plans and len(bid.round_plans) != len(bid.victims)):
+            return False
+        ids = list(bid.victims) + [v for plan in bid.round_plans for v in plan]
+        return all(0 <= v < n for v in ids) and all(math.isfinite(c) for c in bid.cost_s)
+
     def _on_release(self, key: str, release: Release) -> None:
+        if not isinstance(release, Release) or not -1 <= release.victim < len(self._owned["carry"]):
+            self.refused += 1
+            return
         if self.owner.get((release.task, release.victim)) == release.robot_id:
             del self.owner[(release.task, release.victim)]
             if release.done:

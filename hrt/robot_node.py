@@ -29,13 +29,14 @@ import py_trees
 from hrt import keys
 from hrt.body import Body, BodyMode
 from hrt.brain import Sensed
-from hrt.bus import Bus
+from hrt.bus import Bus, typed
 from hrt.clock import Clock
 from hrt.crew import brain_for, roster_index
 from hrt.messages import (
     Awards, Command, Conflicts, MissionEvent, RobotState, TeamAssignment, TreeSnapshot, VictimReport,
 )
 from hrt.needs import needs_levels
+from hrt.negotiation import awards_valid, conflict_group_valid
 from hrt.scenario import Scenario
 from hrt.world_port import WorldPort
 
@@ -60,26 +61,43 @@ class RobotNode:
         self.decisions = 0
         self.reports_out_of_range = 0
         self._team_subscriptions: list = []
+        # well-formed messages dropped all the same (of another type, naming victims it cannot have), per key and why
+        self.refused: dict[tuple[str, str], int] = {}
         self._subscriptions = [
-            bus.subscribe(keys.CONFLICTS, self._on_conflicts),
-            bus.subscribe(keys.ASSIGNMENT, self._on_assignment),
-        ] + [bus.subscribe(keys.robot_cmd(target), self._on_command)
+            bus.subscribe(keys.CONFLICTS, self._typed(Conflicts, self._on_conflicts)),
+            bus.subscribe(keys.ASSIGNMENT, self._typed(TeamAssignment, self._on_assignment)),
+        ] + [bus.subscribe(keys.robot_cmd(target), self._typed(Command, self._on_command))
              for target in (robot_id, self.kind.value, "all")]
         self._subscribe_team()
 
     # -- what arrives -------------------------------------------------------------------------------------
+
+    def _typed(self, kind: type, callback):
+        def mismatch(key: str, payload) -> None:
+            self._refuse(key, f"a {type(payload).__name__} where a {kind.__name__} belongs")
+        return typed(kind, callback, mismatch)
 
     def _subscribe_team(self) -> None:
         for s in self._team_subscriptions:
             s.close()
         team = self.brain.beliefs.team
         self._team_subscriptions = [
-            self.bus.subscribe(f"team/{team}/victims/*", self._on_report),
-            self.bus.subscribe(keys.team_awards(team), self._on_awards),
+            self.bus.subscribe(f"team/{team}/victims/*", self._typed(VictimReport, self._on_report)),
+            self.bus.subscribe(keys.team_awards(team), self._typed(Awards, self._on_awards)),
         ]
+
+    def _refuse(self, key: str, why: str) -> None:
+        count = self.refused[(key, why)] = self.refused.get((key, why), 0) + 1
+        if count == 1:  # once per key and reason; the counts are in the summary at the end
+            log.warning("%s: dropped a message on %s: %s", self.robot_id, key, why)
 
     def _on_report(self, key: str, report: VictimReport) -> None:
         if report.robot_id == self.robot_id:
+            return
+        n = self.brain.constants.victim_count
+        if not (len(report.xy_m) == len(report.needs_supply) == len(report.victim_ids)
+                and all(0 <= v < n for v in report.victim_ids)):
+            self._refuse(key, "a victim report whose ids are out of range or whose lists do not line up")
             return
         xy = self.body.xy
         if math.hypot(report.sender_xy_m[0] - xy[0], report.sender_xy_m[1] - xy[1]) > report.com_range_m:
@@ -90,14 +108,25 @@ class RobotNode:
                                          np.array(report.needs_supply, dtype=bool)))
 
     def _on_awards(self, key: str, awards: Awards) -> None:
+        if not awards_valid(awards, self.brain.constants.victim_count):
+            self._refuse(key, "awards naming victims the mission does not have")
+            return
         self.brain.on_awards(awards)
 
     def _on_conflicts(self, key: str, conflicts: Conflicts) -> None:
         for group in conflicts.groups:
             if self.robot_id in group.members:
+                if not conflict_group_valid(group):
+                    self._refuse(key, "a conflict group whose lists do not line up")
+                    continue
                 self.brain.inbox.conflict = group
 
     def _on_assignment(self, key: str, assignment: TeamAssignment) -> None:
+        me = assignment.member(self.robot_id)
+        if me is not None and not (0 <= me.strip_index < me.strip_count and me.team and "/" not in me.team
+                                   and "*" not in me.team):
+            self._refuse(key, "a team assignment with a bad strip or team name")
+            return
         team = self.brain.beliefs.team
         self.brain.on_assignment(assignment)
         if self.brain.beliefs.team != team:

@@ -34,7 +34,7 @@ import msgspec
 import numpy as np
 
 from hrt import keys
-from hrt.bus import Bus
+from hrt.bus import Bus, typed
 from hrt.clock import Clock
 from hrt.crew import initial_teams
 from hrt.messages import (
@@ -80,13 +80,13 @@ class WorldService:
         self._next_decide_s = 0.0
         self._last_score: Score | None = None
         self._subscriptions = [
-            bus.serve(keys.WORLD_CONSTANTS, self._on_constants),
-            bus.serve(keys.WORLD_SENSE, self._on_sense),
-            bus.serve(keys.WORLD_RULE, self._on_rule),
-            bus.serve(keys.ASSIGNMENT, lambda key, request: self.assignment),
-            bus.serve(keys.WORLD_START, lambda key, request: self.start),
-            bus.subscribe(keys.ALL_STATES, self._on_state),
-            bus.subscribe(keys.ALL_ACKS, self._on_ack),
+            bus.serve(keys.WORLD_CONSTANTS, typed(ConstantsRequest, self._on_constants)),
+            bus.serve(keys.WORLD_SENSE, typed(SenseRequest, self._on_sense)),
+            bus.serve(keys.WORLD_RULE, typed(RuleRequest, self._on_rule)),
+            bus.serve(keys.ASSIGNMENT, typed(ConstantsRequest, lambda key, request: self.assignment)),
+            bus.serve(keys.WORLD_START, typed(ConstantsRequest, lambda key, request: self.start)),
+            bus.subscribe(keys.ALL_STATES, typed(RobotState, self._on_state)),
+            bus.subscribe(keys.ALL_ACKS, typed(Ack, self._on_ack)),
         ]
 
     # -- the mission --------------------------------------------------------------------------------------

@@ -172,3 +172,67 @@ def test_a_taken_port_is_named(tmp_path):
     assert done.returncode == 2
     assert f"--listen tcp/127.0.0.1:{port}: the port is already taken" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
+
+
+GARBAGE = {
+    "malformed JSON": b'{"schema": "hrt.command/1", "sender": ',
+    "wrong schema": b'{"schema": "hrt.nope/9", "sender": "x", "stamp_s": 0, "seq": 0, "data": {}}',
+    "wrong types": b'{"schema": "hrt.command/1", "sender": "x", "stamp_s": 0, "seq": 0, '
+                   b'"data": {"command_id": 5, "verb": "fly", "target": []}}',
+    "oversize": b'{"schema": "hrt.command/1", "pad": "' + b"x" * 300_000 + b'"}',
+    "another type": b'{"schema": "hrt.tick_done/1", "sender": "x", "stamp_s": 0, "seq": 0, '
+                    b'"data": {"node_id": "x", "step": 1}}',
+    "ids out of range": b'{"schema": "hrt.awards/1", "sender": "x", "stamp_s": 0, "seq": 0, '
+                        b'"data": {"won": {"c000": 99999}, "owned": {"carry": [99999]}, "reserved": {}}}',
+}
+LISTENED = ["robot/c000/cmd", "robot/carrier/cmd", "robot/all/cmd", "team/all/victims/x", "team/all/awards",
+            "team/all/bid", "team/all/release", "team/conflicts", "team/assignment", "world/end", "world/start",
+            "robot/c000/state", "robot/c000/ack"]
+QUERIED = ["world/sense", "world/rule", "world/constants", "world/start", "team/assignment"]
+
+
+def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_crashes(tmp_path):
+    import json as json_module
+
+    import zenoh
+
+    mission = f"junk{os.getpid()}"
+    port = free_port()
+    launcher = start(mission_argv(mission, port, tmp_path, 120.0), tmp_path / "mission.out")
+    try:
+        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
+                 "the mission to start")
+        config = zenoh.Config()
+        config.insert_json5("mode", '"client"')
+        config.insert_json5("connect/endpoints", json_module.dumps([f"tcp/127.0.0.1:{port}"]))
+        config.insert_json5("scouting/multicast/enabled", "false")
+        with zenoh.open(config) as session:
+            for _ in range(20):
+                for key in LISTENED:
+                    for payload in GARBAGE.values():
+                        session.put(f"hrt/{mission}/{key}", payload)
+                time.sleep(0.05)  # a burst at a time: Zenoh drops what a congested link cannot carry
+            for key in QUERIED:
+                for payload in GARBAGE.values():
+                    list(session.get(f"hrt/{mission}/{key}", payload=payload, timeout=1.0))
+        assert launcher.wait(timeout=120) == 0, (tmp_path / "mission.out").read_text()
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        kill_all(mission)
+    results = read_json(tmp_path / "results.json")
+    assert results["end"] == "duration reached" and results["nodes_lost"] == []
+    assert results["rescued"] > 0
+    assert all(r["states_heard"] > 100 for r in results["robots"].values())  # nobody stopped talking
+    robot_log = (tmp_path / "logs" / "c000.err").read_text()
+    world_log = (tmp_path / "logs" / "world.err").read_text()
+    for key in ("robot/c000/cmd", "robot/all/cmd", "team/all/awards", "team/conflicts", "world/end"):
+        assert f"hrt/{mission}/{key}: dropped a message" in robot_log, key
+    for key in ("team/all/bid", "robot/c000/state", "world/sense", "world/rule"):
+        assert f"hrt/{mission}/{key}: " in world_log, key
+    summary = [line for line in robot_log.splitlines() if f"c000: dropped on hrt/{mission}/team/all/awards:" in line]
+    assert len(summary) == 1
+    for reason in ("malformed JSON", "unknown schema", "bad data", "oversize"):
+        assert reason in summary[0], reason
+    assert "a TickDone where a Awards belongs" in robot_log
+    assert "awards naming victims the mission does not have" in robot_log

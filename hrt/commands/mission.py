@@ -64,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
     from comms.live_node import codec
     from comms.zenoh_bus import ZenohBus
     from hrt import keys
+    from hrt.bus import typed
     from hrt.clock import WallClock
+    from hrt.messages import MissionEnd, MissionEvent, RobotState, Score
     from hrt.errors import UserInputError
     from hrt.mission_report import MissionWatch, report, write_map
     from hrt.scenario import load_scenario
@@ -118,10 +120,10 @@ def run(args: argparse.Namespace) -> int:
     launcher.start()
     try:
         bus = ZenohBus(launcher.router, args.mission, codec(), "launcher", real)
-        bus.subscribe(keys.ALL_STATES, watch.on_state)
-        bus.subscribe(keys.WORLD_SCORE, watch.on_score)
-        bus.subscribe(keys.LOG, watch.on_event)
-        bus.subscribe(keys.WORLD_END, watch.on_end)
+        bus.subscribe(keys.ALL_STATES, typed(RobotState, watch.on_state))
+        bus.subscribe(keys.WORLD_SCORE, typed(Score, watch.on_score))
+        bus.subscribe(keys.LOG, typed(MissionEvent, watch.on_event))
+        bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
         try:
             while watch.end is None and not launcher.world_done():

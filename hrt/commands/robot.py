@@ -76,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
     from hrt.crew import beliefs_for, roster_index
     from hrt.errors import UserInputError
     from hrt.keys import check_chunk
-    from hrt.messages import MissionStart, TeamAssignment
+    from hrt.bus import typed
+    from hrt.messages import MissionEnd, MissionStart, TeamAssignment
     from hrt.robot_node import RobotNode
     from hrt.scenario import load_scenario
     from hrt.world_client import BusWorld, WorldUnreachable
@@ -154,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
         node = RobotNode(bus, scenario, args.robot_id, body, clock, world, assignment, advance_body=advance)
         presence.watch(lambda n, alive: node.world_present(alive) if n == "world" else None)
         ended = []
-        bus.subscribe(keys.WORLD_END, lambda key, end: ended.append(end))
+        bus.subscribe(keys.WORLD_END, typed(MissionEnd, lambda key, end: ended.append(end)))
         print(f"hrt robot {args.robot_id}: {kind.value} in team {node.brain.beliefs.team!r}, body {args.body}",
               file=sys.stderr, flush=True)
         try:
