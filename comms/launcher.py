@@ -65,6 +65,7 @@ class MissionLauncher:
     robot_ids: list[str] = field(default_factory=list)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     uav_model: str = "jsbsim"
+    lockstep: bool = False
     children: list[Child] = field(default_factory=list)
     router: object = None
 
@@ -73,7 +74,7 @@ class MissionLauncher:
 
     def _live(self) -> list[str]:
         return ["--mission", self.mission, "--mode", "client", "--connect", self.listen,
-                "--scenario", self.scenario, "--seed", str(self.seed)]
+                "--scenario", self.scenario, "--seed", str(self.seed)] + (["--lockstep"] if self.lockstep else [])
 
     def _spawn(self, name: str, argv: list[str]) -> Child:
         stderr_path = self.out / "logs" / f"{name}.err"

@@ -156,6 +156,13 @@ class RobotBrain:
 
     # -- ticking -------------------------------------------------------------------------------------------
 
+    def decide(self, charging: bool, now_s: float) -> None:
+        """The runner's decision tick. A charging robot has nothing to decide until its battery is full (its
+        tree would only return RUNNING from Recharge), so its tree is not ticked meanwhile -- same behaviour,
+        fewer ticks -- unless an operator's order is in force, which must be carried out and acknowledged."""
+        if not charging or self.orders.mode:
+            self.tick()
+
     def tick(self) -> py_trees.common.Status:
         self.tree.tick_once()
         return self.tree.status
@@ -189,6 +196,11 @@ class RobotBrain:
         if command.verb == "estop":
             self.body.stop()
             self.goal_owner = None
+        elif command.verb == "pause":
+            # hold at once, not at the next tick (a person pressing pause expects it now); done when it stands
+            self.hold(None)
+            if self.body.mode != BodyMode.MOVING:
+                self.orders.finish(self.clock.now_s())
         elif command.verb == "release":
             self.body.release()
         elif command.verb == "abort":

@@ -11,6 +11,7 @@ key                             what                                        who 
 ``robot/<id>/tree``             behaviour tree snapshot                     each robot, on change
 ``robot/<target>/cmd``          operator command (target: id, kind, all)    console or any tool
 ``robot/<id>/ack``              accepted / rejected / done                  each robot
+``robot/<id>/step``             lockstep: one decision tick (query)         each robot answers
 ``team/<team>/victims/<id>``    victims a robot newly sensed                robots
 ``team/<team>/bid``             task bids                                   robots
 ``team/<team>/awards``          auction results                             the team's market
@@ -63,6 +64,11 @@ def robot_cmd(target: str) -> str:
 
 def robot_ack(robot_id: str) -> str:
     return f"robot/{robot_id}/ack"
+
+
+def robot_step(robot_id: str) -> str:
+    """Lockstep over the bus: the world service asks the robot to decide one tick (a query)."""
+    return f"robot/{robot_id}/step"
 
 
 ALL_STATES = "robot/*/state"

@@ -243,6 +243,64 @@ class Tick(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     decide: bool
 
 
+class BodyRow(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A kinematic body's whole state (one row of the fleet), for lockstep over the bus."""
+
+    x_m: float
+    y_m: float
+    goal_x_m: float
+    goal_y_m: float
+    speed_m_s: float
+    mode: int  # index into hrt.body.BodyMode
+    energy_fraction: float
+    busy_until_s: float
+    charge_until_s: float
+
+
+class ReportBatch(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    victim_ids: tuple[int, ...]
+    xy_m: tuple[tuple[float, float], ...]
+    needs_supply: tuple[bool, ...]
+
+
+class StepInput(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Lockstep over the bus: everything a robot's brain gets at one decision tick, from the world service
+    that steps the mission (the lockstep runner's inbox, body and deliveries, in the runner's order)."""
+
+    SCHEMA: ClassVar[str] = "hrt.step_input/1"
+    robot_id: str
+    step: int
+    now_s: float
+    charging: bool  # the runner does not tick a charging robot's tree (unless an operator order is in force)
+    body: BodyRow
+    awards: tuple[Awards, ...] = ()  # delivered since its last step, in order
+    commands: tuple[Command, ...] = ()
+    sensed: Sighting | None = None
+    seen_all_waiting: tuple[int, ...] | None = None  # it sees the whole area: every waiting victim
+    seen_all_xy_m: tuple[tuple[float, float], ...] = ()  # every victim's position (by id)
+    seen_all_needing: tuple[int, ...] = ()  # victims that need a resource now
+    reports: tuple[ReportBatch, ...] = ()
+    conflict: ConflictGroup | None = None
+
+
+class StepOutput(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """What a robot's brain did at one lockstep tick: its body afterwards and what it published."""
+
+    SCHEMA: ClassVar[str] = "hrt.step_output/1"
+    robot_id: str
+    step: int
+    ticked: bool
+    body: BodyRow
+    reports: tuple[VictimReport, ...] = ()
+    releases: tuple[Release, ...] = ()
+    bids: tuple[Bid, ...] = ()
+    acks: tuple["Ack", ...] = ()
+    rounds: int = 0
+    yields: int = 0
+    sees_whole_area: bool = False
+    operator_mode: str = ""
+
+
 class TickDone(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """Lockstep over the bus: a node finished a step."""
 
@@ -324,7 +382,7 @@ class TreeSnapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 MESSAGE_TYPES: tuple[type[msgspec.Struct], ...] = (
     ConflictGroup, Conflicts, VictimReport, Bid, Release, Awards, TeamAssignment, MissionConstants,
     ConstantsRequest, SenseRequest, Sighting, RuleRequest, RuleReply, Score, MissionEvent, MissionStart,
-    MissionEnd, Tick, TickDone,
+    MissionEnd, Tick, TickDone, StepInput, StepOutput,
     Command, Ack, RobotState, TreeSnapshot,
 )
 

@@ -29,7 +29,10 @@ from hrt.world import World
 from hrt.world_port import InProcessWorld
 
 class Trial:
-    def __init__(self, scenario: Scenario, seed: int, trial: int = 0, bus: InMemoryBus | None = None) -> None:
+    def __init__(self, scenario: Scenario, seed: int, trial: int = 0, bus: InMemoryBus | None = None,
+                 brain_factory=None) -> None:
+        """``brain_factory(scenario, index, body, clock, world, bus, assignment)`` makes each robot's brain
+        (default :func:`hrt.crew.brain_for`; :mod:`hrt.lockstep_bus` puts each in a process of its own)."""
         self.scenario = scenario
         self.seed = int(seed)
         self.trial = trial
@@ -67,8 +70,9 @@ class Trial:
         teams = sorted({m.team for m in self.assignment.members})
         self.markets = {t: TaskMarket(self.bus, t, len(self.world.status)) for t in teams}
         self.monitor = CollisionMonitor(self.bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
+        factory = brain_for if brain_factory is None else brain_factory
         self.brains: list[RobotBrain] = [
-            brain_for(scenario, i, self.fleet.body(i), self.clock, self.world_port, self.bus, self.assignment)
+            factory(scenario, i, self.fleet.body(i), self.clock, self.world_port, self.bus, self.assignment)
             for i in range(n)
         ]
         self.by_id = {b.beliefs.robot_id: b for b in self.brains}
@@ -185,13 +189,10 @@ class Trial:
         if self._script:
             self._send_script()
         self.bus.pump()
-        # A charging robot has nothing to decide until its battery is full (its tree would only return
-        # RUNNING from Recharge), so the runner does not tick it meanwhile: same behaviour, fewer ticks.
-        # One under an operator's order is ticked, so that its order is carried out and acknowledged.
-        charging = (fleet.mode == CHARGING).tolist()
+        charging = (fleet.mode == CHARGING).tolist()  # a charging robot's tree is not ticked (RobotBrain.decide)
+        now_s = self.clock.now_s()
         for brain, skip in zip(self.brains, charging):
-            if not skip or brain.orders.mode:
-                brain.tick()
+            brain.decide(skip, now_s)
         self._publish_acks()
         self.bus.pump()
         self._deliver_reports()

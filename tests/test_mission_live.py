@@ -236,3 +236,22 @@ def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_cra
         assert reason in summary[0], reason
     assert "a TickDone where a Awards belongs" in robot_log
     assert "awards naming victims the mission does not have" in robot_log
+
+
+@pytest.mark.parametrize("scenario", ["default", "6O"])
+def test_lockstep_over_zenoh_gives_exactly_the_in_process_trial(tmp_path, scenario):
+    import msgspec
+
+    from hrt.runner import run_trial
+    from hrt.scenario import load_scenario
+
+    mission = f"lock{os.getpid()}{scenario}"
+    done = subprocess.run(hrt("mission", "--lockstep", "--scenario", scenario, "--duration", "60", "--seed", "3",
+                              "--headless", "--listen", f"tcp/127.0.0.1:{free_port()}", "--out", str(tmp_path),
+                              "--mission", mission), capture_output=True, text=True, timeout=200, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    over_zenoh = read_json(tmp_path / "results.json")["trial"]
+    in_process = msgspec.to_builtins(run_trial(load_scenario(scenario).with_duration(60.0), 3))
+    assert over_zenoh == in_process
+    assert in_process["rescued"] > 0
+    assert processes_of(mission) == []

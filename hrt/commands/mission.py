@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--listen", type=endpoint, default=DEFAULT_LISTEN, metavar="EP",
                         help=f"the embedded router's endpoint (default {DEFAULT_LISTEN})")
     parser.add_argument("--mission", type=mission, default="default", help="mission name: keys live under hrt/NAME/")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="time driven step by step by the world service (observers kinematic): the result is "
+                             "exactly the lockstep runner's (hrt experiment) for the scenario and seed")
     parser.add_argument("--uav-model", choices=("jsbsim", "point-mass", "kinematic"), default="jsbsim",
                         help="observers as JSBSim F450s or point masses behind MAVLink, or on the kinematic model")
 
@@ -89,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
 
     shelter, _ = berths(scenario)
     drones = []
+    if args.lockstep and args.uav_model != "kinematic":
+        args.uav_model = "kinematic"  # the world steps every body in lockstep: no flight model of its own
     if args.uav_model != "kinematic":
         for i, (robot_id, kind) in enumerate(roster):
             if kind.value == "observer":
@@ -104,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     launcher = MissionLauncher(mission=args.mission, scenario=args.scenario, seed=args.seed, speed=args.speed,
                                duration_s=scenario.simulation.duration_s, listen=args.listen, out=args.out,
                                drones=drones, robot_ids=[r for r, _ in roster], origin=origin,
-                               uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim")
+                               uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim",
+                               lockstep=args.lockstep)
     watch = MissionWatch()
     real = WallClock(1.0)
     err = sys.stderr
@@ -156,6 +162,8 @@ def run(args: argparse.Namespace) -> int:
         if watch.end is None and failed.process.returncode == 2:
             raise UserInputError(f"{failed.name}: {line}")  # a node refused its arguments: nothing ran
         print(f"hrt mission: {failed.name} failed: {line} (its output: {failed.stderr_path})", file=err, flush=True)
+    if args.lockstep:
+        return _lockstep_report(args, failed, interrupted)
     constants = constants_of(scenario.world, scenario.world.victims)
     doc = report(watch, {"mission": args.mission, "scenario": scenario.name, "seed": args.seed, "speed": args.speed,
                          "duration_s": scenario.simulation.duration_s, "interrupted": interrupted,
@@ -244,3 +252,28 @@ def _print_report(doc: dict) -> None:
         table.add_row(robot_id, r["kind"], f"{r['distance_m']:.0f}", f"{r['energy_percent']:.1f}", str(r["rounds"]),
                       str(r["recharges"]), str(r["rescued"]), str(r["commands_obeyed"]))
     console.print(table)
+
+
+def _lockstep_report(args, failed, interrupted) -> int:
+    import json
+    import sys
+
+    from rich.console import Console
+    from rich.table import Table
+
+    path = args.out / "world_results.json"
+    if not path.exists():
+        print(f"hrt mission: the lockstep world wrote no result ({path})", file=sys.stderr)
+        return 1
+    document = json.loads(path.read_text())
+    document["interrupted"] = interrupted
+    (args.out / "results.json").write_text(json.dumps(document, indent=2) + "\n")
+    trial = document["trial"]
+    table = Table(title=f"lockstep mission: {trial['rescued']} rescued ({document['end']})")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in trial.items():
+        table.add_row(key, str(value))
+    Console().print(table)
+    print(f"wrote {args.out / 'results.json'}", file=sys.stderr)
+    return 130 if interrupted else (1 if failed is not None or document["end"] != "duration reached" else 0)

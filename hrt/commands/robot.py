@@ -28,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="MAVLink system id of its drone (default 1)")
     parser.add_argument("--origin", default=None, metavar="LAT,LON,ALT",
                         help="mission origin for a MAVLink body (default: hrt uav's default home)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="decide only when the world service steps it (hrt world --lockstep); kinematic body only")
     parser.add_argument("--timeout", type=float, default=30.0, metavar="S",
                         help="real seconds to wait for the world service and for mission start (default 30)")
     add_live_arguments(parser)
@@ -93,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     if args.kind is not None and args.kind != kind.value:
         raise UserInputError(f"--kind {args.kind}: robot {args.robot_id} is a {kind.value} in scenario {scenario.name!r}")
     body_kind, address = parse_body(args.body)
+    if args.lockstep and body_kind != "kinematic":
+        raise UserInputError("--lockstep needs a kinematic body: the world service steps every body then")
     if body_kind == "mavlink" and kind.value != "observer":
         raise UserInputError(f"--body {args.body}: only observers fly; {args.robot_id} is a {kind.value}")
     origin = parse_origin(args.origin) if body_kind == "mavlink" else None
@@ -111,11 +115,14 @@ def run(args: argparse.Namespace) -> int:
             bus.pump(timeout_s=0.05)
         if seen.get(args.robot_id):
             raise UserInputError(f"robot id {args.robot_id!r} is already in use in mission {args.mission!r}")
-        presence.announce(args.robot_id)
+        if not args.lockstep:
+            presence.announce(args.robot_id)
         try:
             world = BusWorld(bus, args.robot_id, timeout_s=1.0, attempts=max(1, int(args.timeout)))
         except WorldUnreachable as exc:
             raise UserInputError(f"{exc}; is `hrt world` running in mission {args.mission!r}?") from None
+        if args.lockstep:
+            return _run_lockstep(args, scenario, bus, presence, world, stop, real)
         start = assignment = None
         deadline = real.now_s() + args.timeout
         while (start is None or assignment is None) and not stop():
@@ -184,3 +191,31 @@ def _mavlink_body(args, address, origin, clock):
     body = MavlinkBody(companion, args.robot_id, origin=origin, cruise_alt_m=10.0)
     body.arrival_tolerance_m = 1.0  # a hovering drone wanders by decimetres; the berth rule needs a margin
     return body, companion.close
+
+
+def _run_lockstep(args, scenario, bus, presence, world, stop, real) -> int:
+    """Answer the world's steps until it says the mission is over (see hrt.lockstep_bus)."""
+    import sys
+
+    from hrt import keys
+    from hrt.bus import typed
+    from hrt.errors import UserInputError
+    from hrt.lockstep_bus import LockstepRobot
+    from hrt.messages import ConstantsRequest, MissionEnd, StepInput, TeamAssignment
+
+    assignment = None
+    deadline = real.now_s() + args.timeout
+    while assignment is None:
+        reply = bus.request(keys.ASSIGNMENT, ConstantsRequest(args.robot_id), 1.0)
+        assignment = reply if isinstance(reply, TeamAssignment) else None
+        if real.now_s() > deadline:
+            raise UserInputError(f"no team assignment from the world within {args.timeout:g} s")
+    robot = LockstepRobot(scenario, args.robot_id, world, assignment)
+    bus.serve(keys.robot_step(args.robot_id), typed(StepInput, robot.step))
+    ended = []
+    bus.subscribe(keys.WORLD_END, typed(MissionEnd, lambda key, end: ended.append(end)))
+    presence.announce(args.robot_id)  # the world starts stepping once every robot is here
+    print(f"hrt robot {args.robot_id}: lockstep, team {robot.brain.beliefs.team!r}", file=sys.stderr, flush=True)
+    while not stop() and not ended:
+        bus.pump(timeout_s=0.1)
+    return 0

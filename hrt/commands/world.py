@@ -56,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", type=Path, default=None, metavar="LOG", help="rebuild the state from this log and go on")
     parser.add_argument("--expect", type=int, default=None, metavar="N",
                         help="wait until N robots of the team are present before mission time starts (default: all)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="drive time step by step: the lockstep runner here, every robot's brain in its node "
+                             "(hrt robot --lockstep); gives exactly hrt experiment's trial for the scenario and seed")
     parser.add_argument("--start-timeout", type=positive("--start-timeout"), default=60.0, metavar="S",
                         help="real seconds to wait for them (default 60)")
 
@@ -93,6 +96,10 @@ def run(args: argparse.Namespace) -> int:
     expect = scenario.team_size if args.expect is None else args.expect
     if not 0 <= expect <= scenario.team_size:
         raise UserInputError(f"--expect must be within 0..{scenario.team_size} (the team), got {expect}")
+    if args.lockstep:
+        if args.resume is not None:
+            raise UserInputError("--resume does not go with --lockstep (a lockstep run repeats from its seed)")
+        return _run_lockstep(args, scenario, expect)
     stop = StopFlag().install()
     clock = MissionClock()
     real = WallClock(1.0)
@@ -144,3 +151,60 @@ def run(args: argparse.Namespace) -> int:
     print(f"hrt world: mission over ({end.reason}): {end.score.rescued} of {end.score.victims} rescued",
           file=sys.stderr, flush=True)
     return 0
+
+
+def _run_lockstep(args: argparse.Namespace, scenario, expect: int) -> int:
+    """The lockstep runner here, its brains in the robots' nodes (see hrt.lockstep_bus)."""
+    import sys
+
+    import msgspec
+
+    from comms.live_node import StopFlag, open_node
+    from hrt import keys
+    from hrt.clock import LockstepClock, WallClock
+    from hrt.lockstep_bus import NodeDidNotAnswer, remote_brains, serve_rules
+    from hrt.messages import MissionEnd, MissionStart, Score
+    from hrt.runner import Trial
+
+    stop = StopFlag().install()
+    real = WallClock(1.0)
+    clock = LockstepClock()
+    with open_node(args, "world", clock) as (bus, presence):
+        trial = Trial(scenario, args.seed, brain_factory=remote_brains(bus, timeout_s=30.0))
+        clock = trial.clock
+        bus.clock = clock  # envelopes carry the trial's mission time
+        serve_rules(bus, trial.world_port, trial.assignment)
+        present: set[str] = set()
+        presence.watch(lambda node, alive: present.add(node) if alive else present.discard(node))
+        presence.announce("world")
+        robots = {rid for rid, _ in scenario.roster()}
+        deadline = real.now_s() + args.start_timeout
+        while len(present & robots) < expect and not stop():
+            if real.now_s() > deadline:
+                raise UserInputError(f"lockstep needs every robot: only {len(present & robots)} of {expect} came "
+                                     f"within {args.start_timeout:g} s")
+            bus.pump(timeout_s=0.05)
+        start = MissionStart(mission=args.mission, scenario=scenario.name, seed=args.seed, epoch_unix_s=real.epoch_unix_s,
+                             speed=0.0, duration_s=scenario.simulation.duration_s)
+        bus.publish(keys.WORLD_START, start)
+        print(f"hrt world: lockstep mission {args.mission!r} started ({scenario.name}, seed {args.seed}, "
+              f"{scenario.simulation.duration_s:g} s)", file=sys.stderr, flush=True)
+        try:
+            result = trial.run()
+            reason = "duration reached"
+        except NodeDidNotAnswer as exc:
+            print(f"hrt world: {exc}: the lockstep run stops", file=sys.stderr, flush=True)
+            result, reason = trial.result(), f"stopped: {exc}"
+        w = trial.world
+        score = Score(rescued=int(w.rescued), victims=len(w.status), victims_found=int(w.discovered.sum()),
+                      supplies=int(w.supplies), recharges=int(w.recharges))
+        end = MissionEnd(reason=reason, stamp_s=clock.now_s(), score=score)
+        for _ in range(3):
+            bus.publish(keys.WORLD_END, end)
+            bus.pump(timeout_s=0.05)
+        out = args.log.with_name("world_results.json")
+        document = {"mission": args.mission, "lockstep": True, "end": reason, "trial": msgspec.to_builtins(result)}
+        out.write_text(msgspec.json.format(msgspec.json.encode(document)).decode() + "\n")
+    print(f"hrt world: lockstep mission over ({reason}): {result.rescued} of {score.victims} rescued",
+          file=sys.stderr, flush=True)
+    return 0 if reason == "duration reached" else 1
