@@ -84,9 +84,11 @@ cooperative = true
 base = "default"
 [map.world.shelter]
 rows = {rows}
+radius_m = 16.0
 [map.world.charger]
 rows = {rows}
-y_m = {-(2 * rows + 4)}
+radius_m = 16.0
+y_m = {-(2 * rows + 6)}
 [team]
 carrier = {n - n // 5}
 observer = {n // 5}
@@ -108,6 +110,9 @@ def ack_latency(n: int, rounds: int = 20) -> None:
         try:
             bus = None
             while bus is None:  # the launcher's router comes up a moment after it starts
+                if launcher.poll() is not None:
+                    print(f"  {n} robots: the mission did not start (exit code {launcher.returncode})")
+                    return
                 try:
                     bus = ZenohBus.open(client_config([f"tcp/127.0.0.1:{port}"]), mission, codec(), "bench", real)
                 except Exception:
@@ -162,6 +167,10 @@ def quantile(values: list[float], q: float) -> float:
 
 def main() -> None:
     os.environ.setdefault("JSBSIM_DEBUG", "0")
+    if sys.argv[1:] == ["acks"]:
+        for n in (10, 50):
+            ack_latency(n)
+        return
     print("default mission as processes (12 processes: router, world, 3 drones, 7 robot nodes):")
     for speed in (20.0, 40.0):
         run_default_mission(speed)

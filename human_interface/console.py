@@ -40,6 +40,7 @@ def run_console(
     script: str | Iterable[str] | None = None,
     input: TextIO | None = None,  # noqa: A002 - the name the launcher passes
     output: TextIO | None = None,
+    until=None,
     **session_options,
 ) -> int:
     """Run the console on ``bus`` for ``operator``; the exit code (see the module docstring).
@@ -47,7 +48,8 @@ def run_console(
     ``script``: a file path or lines to run without a terminal. Otherwise ``input`` (default stdin) is read line by
     line when it is not a terminal, and a terminal gets the full-screen console. ``session_options`` go to
     :class:`~human_interface.session.OperatorSession` (``clock``, ``ack_timeout_s``, ``link_up``, ``connect``,
-    ``where``). The bus stays the caller's to close.
+    ``where``). ``until()``, polled by the terminal console, returns a line when the console should close by
+    itself (the mission launcher's: the mission is over). The bus stays the caller's to close.
     """
     input = sys.stdin if input is None else input
     output = sys.stdout if output is None else output
@@ -58,7 +60,7 @@ def run_console(
         return _run_lines(bus, constants, operator, script, output, session_options)
     if not (input.isatty() and output.isatty()):
         return _run_lines(bus, constants, operator, input, output, session_options)
-    return _run_terminal(bus, constants, operator, session_options)
+    return _run_terminal(bus, constants, operator, session_options, until=until)
 
 
 # -- without a terminal --------------------------------------------------------------------------------------
@@ -96,7 +98,7 @@ def _run_lines(bus, constants, operator, lines: Iterable[str], output: TextIO, o
 # -- on a terminal -------------------------------------------------------------------------------------------
 
 
-def _run_terminal(bus, constants, operator, options: dict) -> int:
+def _run_terminal(bus, constants, operator, options: dict, until=None) -> int:
     from prompt_toolkit.application import Application
     from prompt_toolkit.auto_suggest import AutoSuggestFromHistory
     from prompt_toolkit.buffer import Buffer
@@ -201,6 +203,13 @@ def _run_terminal(bus, constants, operator, options: dict) -> int:
             session.poll()
             if (len(lines), len(session.snapshot.states)) != before:
                 app.invalidate()
+            ended = until() if until is not None else None
+            if ended:
+                emit(ended)
+                app.invalidate()
+                await asyncio.sleep(1.0)  # let the operator read why
+                app.exit(result=0)
+                return
             await asyncio.sleep(POLL_S)
 
     async def main() -> int:

@@ -1,5 +1,9 @@
 """``hrt mission``: a live mission as processes over Zenoh, its report at the end.
 
+On a terminal the operator console (:mod:`human_interface.console`) runs beside the mission: the robot table,
+orders with completion, Ctrl-X to stop every robot; quitting it ends the mission. ``--no-console`` shows a
+status table instead, ``--headless`` neither.
+
 It starts an embedded Zenoh router on ``--listen`` (default ``tcp/127.0.0.1:7447``), the world service, one
 ``hrt uav`` per observer (JSBSim F450s by default; ``--uav-model kinematic`` flies observers on the kinematic
 model instead, without MAVLink) and one ``hrt robot`` per robot of the scenario's team, each its own process.
@@ -46,7 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=positive("--duration"), default=None, metavar="S",
                         help="mission seconds (default: the scenario's)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the victims' layout (default 0)")
-    parser.add_argument("--headless", action="store_true", help="no status table: a progress line now and then")
+    parser.add_argument("--headless", action="store_true", help="no console: a progress line now and then")
+    parser.add_argument("--no-console", action="store_true",
+                        help="on a terminal, a status table instead of the operator console")
+    parser.add_argument("--operator", default="operator", help="the console's operator name (default: operator)")
     parser.add_argument("--out", type=Path, default=Path("out/mission"), help="where the report, log and map go")
     parser.add_argument("--listen", type=endpoint, default=DEFAULT_LISTEN, metavar="EP",
                         help=f"the embedded router's endpoint (default {DEFAULT_LISTEN})")
@@ -131,8 +138,15 @@ def run(args: argparse.Namespace) -> int:
         bus.subscribe(keys.LOG, typed(MissionEvent, watch.on_event))
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
+        if isinstance(live, _Console):
+            failed = live.run(bus, launcher, watch, constants_of(scenario.world, scenario.world.victims))
+            if watch.end is None and not launcher.world_done() and failed is None:
+                interrupted = True  # the operator quit the console: the mission ends with it
+                print("hrt mission: the operator left the console: ending the mission (every robot holds)",
+                      file=err, flush=True)
+            live = _Headless(watch, scenario, real)
         try:
-            while watch.end is None and not launcher.world_done():
+            while watch.end is None and not launcher.world_done() and failed is None and not interrupted:
                 bus.pump(timeout_s=0.1)
                 for child in launcher.failed_children():
                     if child.name in lost:
@@ -230,12 +244,45 @@ class _LiveTable:
         self.live.stop()
 
 
+class _Console:
+    """On a terminal: the operator console (human_interface) beside the mission, until it ends or the operator
+    quits (then the mission goes on headless to its end; Ctrl-C ends it)."""
+
+    def __init__(self, operator: str) -> None:
+        self.operator = operator
+
+    def run(self, bus, launcher, watch, constants):
+        from human_interface.console import run_console
+
+        failed: list = []
+
+        def until() -> str | None:
+            if watch.end is not None or launcher.world_done():
+                return "the mission is over: the report follows"
+            for child in launcher.failed_children():
+                if not any(e.event == "mission_start" for e in watch.events):
+                    failed.append(child)
+                    return f"{child.name} failed: {child.first_error_line()}"
+            return None
+
+        run_console(bus, constants, self.operator, until=until)
+        return failed[0] if failed else None
+
+    def update(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 def _status_view(args, watch, scenario, real):
     import sys
 
-    if args.headless or not sys.stdout.isatty():
+    if args.headless or not (sys.stdout.isatty() and sys.stdin.isatty()):
         return _Headless(watch, scenario, real)
-    return _LiveTable(watch, scenario, real)
+    if args.no_console:
+        return _LiveTable(watch, scenario, real)
+    return _Console(args.operator)
 
 
 def _print_report(doc: dict) -> None:
