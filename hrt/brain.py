@@ -377,10 +377,23 @@ class RobotBrain:
         else:
             b.energy_needed_fraction = 0.0
 
+    def nearest_agent_m(self) -> float:
+        """How far the closest other robot it knows of is: the members of the conflict group it is in (the only
+        other robots a brain is told about); infinity when it is in none."""
+        group = self.beliefs.conflict
+        if group is None:
+            return math.inf
+        x, y = float(self.body.xy[0]), float(self.body.xy[1])
+        return min((math.hypot(ox - x, oy - y) for member, (ox, oy) in zip(group.members, group.xy)
+                    if member != self.beliefs.robot_id), default=math.inf)
+
     def needs_beliefs(self) -> Beliefs:
+        """The beliefs the needs of :mod:`hrt.needs` are judged on. The tree decides safety by negotiation
+        (``CollisionConflict``) and basic needs by ``basic_met``; the full picture (``needs_levels``, with the
+        nearest robot from its conflict group) is what a live robot publishes in its state."""
         b = self.beliefs
         return Beliefs(
-            nearest_agent_m=math.inf,
+            nearest_agent_m=self.nearest_agent_m() if b.conflict is not None else math.inf,
             energy_fraction=b.energy_fraction,
             charging=b.recharging,
             has_task=b.award is not None or bool(b.load),

@@ -111,3 +111,17 @@ def test_without_the_world_a_robot_holds_and_says_so():
     live.run(5.0)
     assert node.state().need != "world lost"
     assert [e.robot_id for e in events if e.event == "world_back"] == ["c000"]
+
+
+def test_a_robot_in_a_conflict_publishes_its_safety_need_from_the_nearest_robot():
+    from hrt.messages import ConflictGroup
+
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    live.run(2.0)
+    node = live.nodes["c000"]
+    assert node.state().needs["safety"] == 1.0  # in no conflict: nobody known near
+    x, y = (float(v) for v in node.body.xy)
+    node.brain.beliefs.conflict = ConflictGroup(members=("c000", "c001"), energy=(0.9, 0.8),
+                                                xy=((x, y), (x + 0.75, y)), heading=((0.0, 1.0), (0.0, -1.0)))
+    # 0.75 m away against a safety distance of 1.5 m: the safety need half met (hrt.needs.needs_levels)
+    assert node.state().needs["safety"] == pytest.approx(0.5)
