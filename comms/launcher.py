@@ -66,20 +66,25 @@ class MissionLauncher:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     uav_model: str = "jsbsim"
     lockstep: bool = False
+    credentials: object = None  # comms.zenoh_auth.MissionCredentials: secure the router (only operators command)
+    operator: str = "operator"
     children: list[Child] = field(default_factory=list)
-    router: object = None
+    router: object = None  # the in-process router session (an open mission)
+    session: object = None  # the launcher's own session: the router's, or an operator's client of the router
+    _router_log_read: int = 0
 
     def _hrt(self, *args: str) -> list[str]:
         return [sys.executable, "-m", "hrt.cli", *args]
 
     def _live(self) -> list[str]:
+        secured = ["--credentials", str(self.credentials.path)] if self.credentials is not None else []
         return ["--mission", self.mission, "--mode", "client", "--connect", self.listen,
-                "--scenario", self.scenario, "--seed", str(self.seed)] + (["--lockstep"] if self.lockstep else [])
+                "--scenario", self.scenario, "--seed", str(self.seed)] + (["--lockstep"] if self.lockstep else []) + secured
 
     def _spawn(self, name: str, argv: list[str]) -> Child:
         stderr_path = self.out / "logs" / f"{name}.err"
         stderr_path.parent.mkdir(parents=True, exist_ok=True)
-        env = dict(os.environ, JSBSIM_DEBUG="0", PYTHONUNBUFFERED="1")
+        env = dict(os.environ, JSBSIM_DEBUG="0", PYTHONUNBUFFERED="1", HRT_LAUNCHER_PID=str(os.getpid()))
         with open(stderr_path, "wb") as err:
             process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=err, stderr=err, env=env,
                                        start_new_session=True)  # Ctrl-C at the terminal reaches only us
@@ -91,8 +96,11 @@ class MissionLauncher:
         from comms.zenoh_config import embedded_router_config, open_session
 
         self.out.mkdir(parents=True, exist_ok=True)
-        self.router = open_session(embedded_router_config([self.listen]))
         try:
+            if self.credentials is None:
+                self.router = self.session = open_session(embedded_router_config([self.listen]))
+            else:
+                self._start_secured_router()
             self._spawn("world", self._hrt("world", *self._live(), "--speed", repr(self.speed),
                                            "--duration", repr(self.duration_s), "--log", str(self.out / "mission.log"),
                                            "--start-timeout", "60"))
@@ -114,6 +122,48 @@ class MissionLauncher:
             self.stop()
             raise
 
+    def _start_secured_router(self) -> None:
+        """The router in a process of its own, checking users and access rules, its refusals logged to a file."""
+        from comms.zenoh_auth import ACL_LOG_FILTER, apply_settings, client_auth_settings
+        from comms.zenoh_config import client_config, open_session
+
+        log_path = self.out / "logs" / "router.log"
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ, RUST_LOG=ACL_LOG_FILTER, PYTHONUNBUFFERED="1", HRT_LAUNCHER_PID=str(os.getpid()))
+        with open(log_path, "wb") as out:
+            process = subprocess.Popen([sys.executable, "-m", "comms.router", "--listen", self.listen,
+                                        "--credentials", str(self.credentials.path)],
+                                       stdin=subprocess.DEVNULL, stdout=out, stderr=out, env=env, start_new_session=True)
+        self.router_child = Child("router", process.args, process, log_path)
+        real = WallClock(1.0)
+        deadline = real.now_s() + 20.0
+        while "ready" not in log_path.read_text(errors="replace"):
+            if process.poll() is not None or real.now_s() > deadline:
+                line = self.router_child.first_error_line()
+                process.kill()
+                raise UserInputError(f"the mission's router did not start: {line}")
+            real.sleep_until(real.now_s() + 0.05)
+        config = apply_settings(client_config([self.listen]), client_auth_settings(self.credentials, self.operator))
+        self.session = open_session(config)
+
+    def refusals(self) -> dict[tuple[str, str], int]:
+        """Commands the router refused since the last call, as (user, key) -> count (from its log)."""
+        from comms.zenoh_auth import count_denials
+
+        child = getattr(self, "router_child", None)
+        if child is None:
+            return {}
+        with open(child.stderr_path, "rb") as log:
+            log.seek(self._router_log_read)
+            data = log.read()
+        end = data.rfind(b"\n") + 1  # whole lines only
+        self._router_log_read += end
+        counts: dict[tuple[str, str], int] = {}
+        for (user, message, key), n in count_denials(data[:end].decode(errors="replace").splitlines()).items():
+            if key.endswith("/cmd") and message == "put":
+                counts[(user, key)] = counts.get((user, key), 0) + n
+        return counts
+
     def failed_children(self) -> list[Child]:
         """Children that have exited with an error (a failed start, a crash, a kill)."""
         return [c for c in self.children if c.process.poll() not in (None, 0)]
@@ -122,8 +172,9 @@ class MissionLauncher:
         world = self.children[0] if self.children else None
         return world is not None and world.process.poll() is not None
 
-    def stop(self, world_first: bool = True) -> None:
-        """End every process: the world first (it ends the mission, so robots hold and leave), then the rest."""
+    def stop(self, world_first: bool = True, keep_router: bool = False) -> None:
+        """End every process: the world first (it ends the mission, so robots hold and leave), then the rest;
+        then the router and the launcher's session, unless ``keep_router`` (to hear the last messages)."""
         if world_first and self.children and self.children[0].process.poll() is None:
             self.children[0].process.send_signal(signal.SIGTERM)
             _wait([self.children[0]], GRACE_S)
@@ -137,9 +188,18 @@ class MissionLauncher:
             if child.process.poll() is None:
                 child.process.kill()
                 child.process.wait()
-        if self.router is not None:
-            self.router.close()
-            self.router = None
+        if keep_router:
+            return
+        if self.session is not None:
+            self.session.close()
+            self.session = self.router = None
+        child = getattr(self, "router_child", None)
+        if child is not None and child.process.poll() is None:
+            child.process.send_signal(signal.SIGTERM)
+            _wait([child], GRACE_S)
+            if child.process.poll() is None:
+                child.process.kill()
+                child.process.wait()
 
 
 def _wait(children: list[Child], timeout_s: float) -> None:

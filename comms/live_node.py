@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import threading
 from contextlib import contextmanager
@@ -52,9 +53,15 @@ def codec() -> EnvelopeCodec:
 
 @contextmanager
 def open_node(args: argparse.Namespace, node_id: str, clock: Clock) -> Iterator[tuple[ZenohBus, Presence]]:
-    """The node's bus and presence (closed, in that order, on leaving)."""
-    bus = ZenohBus.open(config_from_args(args), args.mission, codec(), node_id, clock,
-                        log=logging.getLogger(f"hrt.bus.{node_id}"))
+    """The node's bus and presence (closed, in that order, on leaving). With ``--credentials`` it logs in to the
+    mission's router as ``--user`` (default: its role's user, ``world`` or ``robot``)."""
+    config = config_from_args(args)
+    if getattr(args, "credentials", None):
+        from comms.zenoh_auth import apply_settings, client_auth_settings, load_credentials
+
+        user = args.user or ("world" if node_id == "world" else "robot")
+        apply_settings(config, client_auth_settings(load_credentials(args.credentials), user))
+    bus = ZenohBus.open(config, args.mission, codec(), node_id, clock, log=logging.getLogger(f"hrt.bus.{node_id}"))
     try:
         presence = Presence(bus.session, args.mission, bus=bus)
         try:
@@ -73,11 +80,18 @@ def report_drops(bus: ZenohBus, node_id: str) -> None:
         log.warning("%s: dropped on %s%s: %s", node_id, bus.prefix, key, counts)
 
 
+PARENT_ENV = "HRT_LAUNCHER_PID"
+
+
 class StopFlag:
-    """Set by SIGTERM or SIGINT (or by the caller): the node loop ends cleanly at its next pump."""
+    """Set by SIGTERM or SIGINT (or by the caller): the node loop ends cleanly at its next pump. A node that
+    ``hrt mission`` started (``HRT_LAUNCHER_PID`` in its environment) also ends when the launcher is gone, so
+    that a launcher killed outright leaves no orphan behind."""
 
     def __init__(self) -> None:
         self._event = threading.Event()
+        parent = os.environ.get(PARENT_ENV, "")
+        self._parent = int(parent) if parent.isdigit() else None
 
     def install(self) -> "StopFlag":
         for sig in (signal.SIGTERM, signal.SIGINT):
@@ -88,4 +102,6 @@ class StopFlag:
         self._event.set()
 
     def __call__(self) -> bool:
+        if self._parent is not None and os.getppid() != self._parent:
+            self._event.set()
         return self._event.is_set()

@@ -23,6 +23,8 @@ parser.add_argument("target", help="a robot id (c000), a kind (carrier, supplier
 parser.add_argument("xy", nargs="*", type=float, help="x_m y_m for goto")
 parser.add_argument("--connect", default="tcp/127.0.0.1:7447")
 parser.add_argument("--mission", default="default")
+parser.add_argument("--credentials", default=None, help="the mission's credentials file (hrt mission prints where)")
+parser.add_argument("--user", default="operator", help="who to log in as, with --credentials (default operator)")
 parser.add_argument("--operator", default="example")
 parser.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the acks")
 args = parser.parse_args()
@@ -36,6 +38,10 @@ config = zenoh.Config()
 config.insert_json5("mode", '"client"')
 config.insert_json5("connect/endpoints", json.dumps([args.connect]))
 config.insert_json5("scouting/multicast/enabled", "false")
+if args.credentials:  # a secured mission: log in to its router
+    with open(args.credentials) as f:
+        password = json.load(f)["users"][args.user]["password"]
+    config.insert_json5("transport/auth/usrpwd", json.dumps({"user": args.user, "password": password}))
 
 acks = queue.Queue()
 with zenoh.open(config) as session:

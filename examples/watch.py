@@ -17,6 +17,8 @@ import zenoh
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--connect", default="tcp/127.0.0.1:7447")
 parser.add_argument("--mission", default="default")
+parser.add_argument("--credentials", default=None, help="the mission's credentials file (hrt mission prints where)")
+parser.add_argument("--user", default="operator", help="who to log in as, with --credentials (default operator)")
 parser.add_argument("--seconds", type=float, default=None, help="stop after this many seconds (default: never)")
 args = parser.parse_args()
 
@@ -24,6 +26,10 @@ config = zenoh.Config()
 config.insert_json5("mode", '"client"')
 config.insert_json5("connect/endpoints", json.dumps([args.connect]))
 config.insert_json5("scouting/multicast/enabled", "false")
+if args.credentials:  # a secured mission: log in to its router
+    with open(args.credentials) as f:
+        password = json.load(f)["users"][args.user]["password"]
+    config.insert_json5("transport/auth/usrpwd", json.dumps({"user": args.user, "password": password}))
 
 samples = queue.Queue()  # the callback only enqueues; printing happens here
 with zenoh.open(config) as session:

@@ -66,8 +66,10 @@ class RobotNode:
         self._subscriptions = [
             bus.subscribe(keys.CONFLICTS, self._typed(Conflicts, self._on_conflicts)),
             bus.subscribe(keys.ASSIGNMENT, self._typed(TeamAssignment, self._on_assignment)),
-        ] + [bus.subscribe(keys.robot_cmd(target), self._typed(Command, self._on_command))
-             for target in (robot_id, self.kind.value, "all")]
+            # one subscription to every robot's commands, not three to its own keys: the node picks its own (so a
+            # secured router's log of refused puts is never muddled by the subscriptions robots declare)
+            bus.subscribe(keys.ALL_COMMANDS, self._typed(Command, self._on_command)),
+        ]
         self._subscribe_team()
 
     # -- what arrives -------------------------------------------------------------------------------------
@@ -133,7 +135,10 @@ class RobotNode:
             self._subscribe_team()
 
     def _on_command(self, key: str, command: Command) -> None:
-        if key.split("/")[1] != command.target:
+        target = key.split("/")[1]
+        if target not in (self.robot_id, self.kind.value, "all"):
+            return  # another robot's
+        if target != command.target:
             return  # a command travels on its target's key
         self.brain.on_command(command)
         self.flush_acks()

@@ -87,6 +87,7 @@ class WorldService:
             bus.serve(keys.WORLD_START, typed(ConstantsRequest, lambda key, request: self.start)),
             bus.subscribe(keys.ALL_STATES, typed(RobotState, self._on_state)),
             bus.subscribe(keys.ALL_ACKS, typed(Ack, self._on_ack)),
+            bus.subscribe(keys.LOG, self._on_others_event, with_envelope=True),
         ]
 
     # -- the mission --------------------------------------------------------------------------------------
@@ -239,6 +240,12 @@ class WorldService:
         self._event("ack", robot_id=ack.robot_id,
                     detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
                            + (f": {ack.reason}" if ack.reason else ""))
+
+    def _on_others_event(self, key: str, envelope) -> None:
+        """What other nodes say on the log (the launcher's count of refused commands, a robot's word) goes into
+        the mission log too; the service's own events are in it already."""
+        if envelope.sender != "world" and isinstance(envelope.data, MissionEvent) and self.log is not None:
+            self.log.append(envelope.data)
 
     def _announce_conflicts(self) -> None:
         movers = [s for s in self.states.values()

@@ -37,13 +37,14 @@ def start(argv: list[str], log: Path) -> subprocess.Popen:
 
 def processes_of(mission: str) -> list[int]:
     """Pids of every process whose command line names this mission (none once a mission has ended)."""
-    found = subprocess.run(["pgrep", "-f", f"--mission {mission}( |$)"], capture_output=True, text=True)
+    found = subprocess.run(["pgrep", "-f", "--", f"--mission {mission}( |$)"], capture_output=True, text=True)
+    assert found.returncode in (0, 1), found.stderr  # 1: none found; anything else: pgrep did not understand
     return [int(p) for p in found.stdout.split()]
 
 
 def pid_of(mission: str, robot_id: str) -> int:
-    found = subprocess.run(["pgrep", "-f", f"robot --id {robot_id} .*--mission {mission}( |$)"], capture_output=True,
-                           text=True)
+    found = subprocess.run(["pgrep", "-f", "--", f"robot --id {robot_id} .*--mission {mission}( |$)"],
+                           capture_output=True, text=True)
     pids = [int(p) for p in found.stdout.split()]
     assert len(pids) == 1, f"one process of {robot_id} expected, found {pids}"
     return pids[0]

@@ -24,6 +24,26 @@ def mission_argv(mission: str, port: int, out, duration_s: float, speed: float =
                "--mission", mission)
 
 
+def credentials(mission: str):
+    from comms.zenoh_auth import default_credentials_path
+
+    return default_credentials_path(mission)
+
+
+def operator_config(mission: str, port: int):
+    import json as json_module
+
+    import zenoh
+
+    password = json_module.loads(credentials(mission).read_text())["users"]["operator"]["password"]
+    config = zenoh.Config()
+    config.insert_json5("mode", '"client"')
+    config.insert_json5("connect/endpoints", json_module.dumps([f"tcp/127.0.0.1:{port}"]))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("transport/auth/usrpwd", json_module.dumps({"user": "operator", "password": password}))
+    return config
+
+
 def test_a_whole_mission_rescues_and_its_log_agrees_with_the_score(tmp_path):
     mission = f"whole{os.getpid()}"
     done = subprocess.run(mission_argv(mission, free_port(), tmp_path, 80.0), capture_output=True, text=True,
@@ -47,7 +67,7 @@ def test_outside_tools_watch_and_command_a_live_mission_and_ctrl_c_ends_it_clean
     mission = f"tools{os.getpid()}"
     port = free_port()
     launcher = start(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out")
-    connect = ["--connect", f"tcp/127.0.0.1:{port}", "--mission", mission]
+    connect = ["--connect", f"tcp/127.0.0.1:{port}", "--mission", mission, "--credentials", str(credentials(mission))]
     try:
         wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
                  "the mission to start")
@@ -202,11 +222,7 @@ def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_cra
     try:
         wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
                  "the mission to start")
-        config = zenoh.Config()
-        config.insert_json5("mode", '"client"')
-        config.insert_json5("connect/endpoints", json_module.dumps([f"tcp/127.0.0.1:{port}"]))
-        config.insert_json5("scouting/multicast/enabled", "false")
-        with zenoh.open(config) as session:
+        with zenoh.open(operator_config(mission, port)) as session:  # an operator's tool gone wrong
             for _ in range(20):
                 for key in LISTENED:
                     for payload in GARBAGE.values():
@@ -255,3 +271,77 @@ def test_lockstep_over_zenoh_gives_exactly_the_in_process_trial(tmp_path, scenar
     assert over_zenoh == in_process
     assert in_process["rescued"] > 0
     assert processes_of(mission) == []
+
+
+def test_only_operators_may_command_thousands_of_attempts_none_obeyed_and_the_operator_is_told(tmp_path):
+    import json as json_module
+
+    import zenoh
+
+    mission = f"sec{os.getpid()}"
+    port = free_port()
+    launcher = start(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out")
+    attempts = 2000
+    try:
+        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
+                 "the mission to start")
+        config = operator_config(mission, port)
+        config.insert_json5("transport/auth/usrpwd", '{"user": "intruder", "password": "guess"}')
+        with pytest.raises(zenoh.ZError):  # no credentials of the mission: no session at all
+            zenoh.open(config)
+        robot = json_module.loads(credentials(mission).read_text())["users"]["robot"]["password"]
+        config.insert_json5("transport/auth/usrpwd", json_module.dumps({"user": "robot", "password": robot}))
+        with zenoh.open(config) as session:  # a robot's credentials: connected, but may not command
+            for k in range(attempts):
+                command = {"command_id": f"forged-{k}", "verb": "estop", "target": "all", "operator": "robot"}
+                session.put(f"hrt/{mission}/robot/all/cmd", json_module.dumps(
+                    {"schema": "hrt.command/1", "sender": "robot", "stamp_s": 0.0, "seq": k, "data": command}))
+                if k % 200 == 199:
+                    time.sleep(0.05)
+            time.sleep(2.0)
+        command = subprocess.run([sys.executable, "examples/command.py", "pause", "c000", "--connect",
+                                  f"tcp/127.0.0.1:{port}", "--mission", mission, "--credentials",
+                                  str(credentials(mission))], capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert "c000: accepted" in command.stdout  # an operator's command gets through
+        time.sleep(2.0)
+        launcher.send_signal(signal.SIGINT)
+        assert launcher.wait(timeout=60) == 130
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        kill_all(mission)
+    log = read_log(tmp_path / "mission.log")
+    acks = [e for e in log.events if e.event == "ack"]
+    assert not any("forged-" in e.detail for e in acks)  # 0 obeyed: no robot even saw one
+    assert any(e.robot_id == "c000" and " pause accepted " in f" {e.detail} " for e in acks)
+    refused = [e for e in log.events if e.event == "refused"]
+    assert sum(e.count for e in refused) == attempts and all("'robot'" in e.detail for e in refused)
+    results = read_json(tmp_path / "results.json")
+    assert results["secured"] is True and results["commands_refused_by_router"] == attempts
+
+
+def test_a_launcher_killed_outright_leaves_no_process_behind(tmp_path):
+    mission = f"orphan{os.getpid()}"
+    launcher = start(hrt("mission", "--speed", "5", "--duration", "3000", "--headless", "--scenario", "mission",
+                         "--listen", f"tcp/127.0.0.1:{free_port()}", "--out", str(tmp_path), "--mission", mission),
+                     tmp_path / "mission.out")
+    try:
+        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
+                 "the mission to start")
+        found = subprocess.run(["pgrep", "-P", str(launcher.pid)], capture_output=True, text=True)
+        children = [int(p) for p in found.stdout.split()]
+        assert len(children) == 12  # the router, the world, 3 drones, 7 robots
+        launcher.kill()
+        launcher.wait()
+
+        def gone(pid: int) -> bool:
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                return True
+            return subprocess.run(["ps", "-o", "stat=", "-p", str(pid)], capture_output=True,
+                                  text=True).stdout.strip().startswith("Z")
+
+        wait_for(lambda: all(gone(p) for p in children), "every process of the mission to end", timeout_s=30)
+    finally:
+        kill_all(mission)

@@ -54,6 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-console", action="store_true",
                         help="on a terminal, a status table instead of the operator console")
     parser.add_argument("--operator", default="operator", help="the console's operator name (default: operator)")
+    parser.add_argument("--credentials", type=Path, default=None, metavar="FILE",
+                        help="the mission's credentials (made if missing; default: in $HRT_STATE_DIR or "
+                             "~/.local/state/hrt/<mission>/credentials.json)")
+    parser.add_argument("--open", action="store_true",
+                        help="no user check on the router: anyone who reaches it may command (a trusted network only)")
     parser.add_argument("--out", type=Path, default=Path("out/mission"), help="where the report, log and map go")
     parser.add_argument("--listen", type=endpoint, default=DEFAULT_LISTEN, metavar="EP",
                         help=f"the embedded router's endpoint (default {DEFAULT_LISTEN})")
@@ -109,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
                 drones.append(DroneSpec(robot_id, sysid=k + 1, companion_port=DRONE_COMPANION_PORT + k,
                                         vehicle_port=DRONE_VEHICLE_PORT + k, lat_deg=lat, lon_deg=lon,
                                         alt_m=DEFAULT_ALT_M))
+    credentials = None if args.open else _credentials(args)
     args.out.mkdir(parents=True, exist_ok=True)
     log_path = args.out / "mission.log"
     if log_path.exists():
@@ -117,27 +123,62 @@ def run(args: argparse.Namespace) -> int:
                                duration_s=scenario.simulation.duration_s, listen=args.listen, out=args.out,
                                drones=drones, robot_ids=[r for r, _ in roster], origin=origin,
                                uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim",
-                               lockstep=args.lockstep)
+                               lockstep=args.lockstep, credentials=credentials, operator=args.operator)
     watch = MissionWatch()
     real = WallClock(1.0)
     err = sys.stderr
     print(f"hrt mission: {scenario.name} ({len(roster)} robots), {args.speed:g}x, "
           f"{scenario.simulation.duration_s:g} s of mission time; router on {args.listen}, mission {args.mission!r}",
           file=err, flush=True)
+    if credentials is not None:
+        print(f"  secured: only operators may command (credentials {credentials.path}; operators: "
+              f"{', '.join(credentials.of_role('operator'))})", file=err, flush=True)
     for d in drones:
         print(f"  drone {d.robot_id}: MAVLink 2 system {d.sysid}, a ground station reaches it at "
               f"udp:127.0.0.1:{d.vehicle_port}", file=err, flush=True)
+    import signal
+
+    def interrupt(*_):
+        raise KeyboardInterrupt  # SIGTERM or a closed terminal (SIGHUP) end the mission as Ctrl-C does
+
+    signal.signal(signal.SIGTERM, interrupt)
+    signal.signal(signal.SIGHUP, interrupt)
     interrupted = False
     failed = None  # a node that failed before the mission started: the launch fails
     lost: list[str] = []  # nodes that died during the mission: it goes on without them
     launcher.start()
     try:
-        bus = ZenohBus(launcher.router, args.mission, codec(), "launcher", real)
+        bus = ZenohBus(launcher.session, args.mission, codec(), "launcher", real)
+        refused: dict[tuple[str, str], int] = {}
+
+        started = []
+
+        def on_start(key: str, event: MissionEvent) -> None:
+            # Zenoh's router also logs a refused put for each subscriber a robot declares on its command keys
+            # (at its start, before the mission's): what the router refused before the start is not counted
+            if event.event == "mission_start" and not started:
+                started.append(True)
+                launcher.refusals()
+
+        bus.subscribe(keys.LOG, typed(MissionEvent, on_start))
+
+        def report_refusals() -> None:
+            if not started:
+                return
+            for (user, key), n in launcher.refusals().items():
+                refused[(user, key)] = refused.get((user, key), 0) + n
+                text = f"the router refused {n} command(s) from user {user!r} on {key}: only operators may command"
+                bus.publish(keys.LOG, MissionEvent(event="refused", stamp_s=watch_time(watch), robot_id="",
+                                                   detail=text, count=n))
+                if args.headless or not sys.stdout.isatty():
+                    print(f"hrt mission: {text}", file=err, flush=True)
+        live_refusals = report_refusals
         bus.subscribe(keys.ALL_STATES, typed(RobotState, watch.on_state))
         bus.subscribe(keys.WORLD_SCORE, typed(Score, watch.on_score))
         bus.subscribe(keys.LOG, typed(MissionEvent, watch.on_event))
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
+        last_refusal_check = real.now_s()
         if isinstance(live, _Console):
             failed = live.run(bus, launcher, watch, constants_of(scenario.world, scenario.world.victims))
             if watch.end is None and not launcher.world_done() and failed is None:
@@ -160,15 +201,20 @@ def run(args: argparse.Namespace) -> int:
                 if failed is not None:
                     break
                 live.update()
+                if real.now_s() - last_refusal_check >= 1.0:
+                    last_refusal_check = real.now_s()
+                    live_refusals()
             bus.pump(timeout_s=0.2)
         except KeyboardInterrupt:
             interrupted = True
             print("hrt mission: interrupted: ending the mission (every robot holds)", file=err, flush=True)
         finally:
             live.close()
-        launcher.stop()
-        bus.pump(timeout_s=0.1)
+        launcher.stop(keep_router=True)  # the world ends the mission; its end and the last states still arrive
+        bus.pump(timeout_s=0.2)
+        report_refusals()
         bus.close()
+        launcher.stop()
     finally:
         launcher.stop()
     if failed is not None:
@@ -181,7 +227,8 @@ def run(args: argparse.Namespace) -> int:
     constants = constants_of(scenario.world, scenario.world.victims)
     doc = report(watch, {"mission": args.mission, "scenario": scenario.name, "seed": args.seed, "speed": args.speed,
                          "duration_s": scenario.simulation.duration_s, "interrupted": interrupted,
-                         "observers": args.uav_model, "nodes_lost": lost})
+                         "observers": args.uav_model, "nodes_lost": lost, "secured": credentials is not None,
+                         "commands_refused_by_router": sum(refused.values())})
     (args.out / "results.json").write_text(msgspec.json.format(msgspec.json.encode(doc)).decode() + "\n")
     write_map(watch, constants, args.out / "mission_map.png")
     _print_report(doc)
@@ -324,3 +371,25 @@ def _lockstep_report(args, failed, interrupted) -> int:
     Console().print(table)
     print(f"wrote {args.out / 'results.json'}", file=sys.stderr)
     return 130 if interrupted else (1 if failed is not None or document["end"] != "duration reached" else 0)
+
+
+def _credentials(args):
+    """The mission's credentials: the file given or the default one, made (0600) with random passwords if missing."""
+    from comms.zenoh_auth import create_credentials, default_credentials_path, load_credentials
+    from hrt.errors import UserInputError
+
+    path = args.credentials or default_credentials_path(args.mission)
+    if path.exists():
+        credentials = load_credentials(path)
+        if args.operator not in credentials.of_role("operator"):
+            raise UserInputError(f"--operator {args.operator!r} is not an operator in {str(path)!r} (operators: "
+                                 f"{', '.join(credentials.of_role('operator'))}); add one with "
+                                 f"python -c \"from comms.zenoh_auth import add_operator; print(add_operator('{path}', "
+                                 f"'{args.operator}'))\"")
+        return credentials
+    return create_credentials(path, args.mission, operators=(args.operator,), robots=("robot",), world=("world",))
+
+
+def watch_time(watch) -> float:
+    states = [t.last.stamp_s for t in watch.tracks.values() if t.last is not None]
+    return max(states, default=0.0)

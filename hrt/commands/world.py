@@ -36,6 +36,9 @@ def add_live_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--scenario", default="default", help="packaged scenario name or .toml file (default: default)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the victims' layout (default 0)")
+    parser.add_argument("--credentials", default=None, metavar="FILE",
+                        help="the mission's credentials (hrt mission writes them): log in to its router as --user")
+    parser.add_argument("--user", default=None, help="the user to log in as (with --credentials)")
     add_zenoh_arguments(parser, default_mode="client")
 
 

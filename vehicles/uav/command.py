@@ -147,7 +147,12 @@ def run(args: argparse.Namespace) -> int:
           f"udp:{args.gcs[0]}:{args.gcs[1]}, signing {'on' if key else 'OFF'}, speed {args.speed:g}x", flush=True)
     try:
         # One loop every 20 ms of wall time (fewer sleeps at high speed); the vehicle steps in pieces <= 0.1 s.
-        run_endpoints([endpoint], clock, dt_s=min(1.0, 0.02 * args.speed), until_s=args.duration, max_step_s=0.1)
+        import os
+
+        parent = os.environ.get("HRT_LAUNCHER_PID", "")  # started by hrt mission: end with it, leave no orphan
+        orphaned = (lambda: os.getppid() != int(parent)) if parent.isdigit() else None
+        run_endpoints([endpoint], clock, dt_s=min(1.0, 0.02 * args.speed), until_s=args.duration, max_step_s=0.1,
+                      should_stop=orphaned)
     finally:
         endpoint.close()
     return 0

@@ -545,16 +545,16 @@ def _param_id(msg) -> str:
 
 
 def run_endpoints(endpoints: list[MavlinkVehicleEndpoint], clock: Clock, dt_s: float = 0.02,
-                  until_s: float | None = None, max_step_s: float = 0.1) -> None:
+                  until_s: float | None = None, max_step_s: float = 0.1, should_stop=None) -> None:
     """Step several endpoints in one loop, paced by ``clock`` (a WallClock runs at its speed; a lockstep clock
     runs as fast as the machine can). When the loop falls behind a WallClock, each vehicle is stepped by the
-    time that actually passed, in pieces of at most ``max_step_s``."""
+    time that actually passed, in pieces of at most ``max_step_s``. ``should_stop()`` ends the loop early."""
     if not dt_s > 0:
         raise ValueError(f"dt_s must be > 0, got {dt_s}")
     last_s = clock.now_s()
     next_s = last_s + dt_s
     warned = False
-    while until_s is None or last_s < until_s:
+    while (until_s is None or last_s < until_s) and not (should_stop is not None and should_stop()):
         clock.sleep_until(next_s)
         now_s = clock.now_s()
         elapsed_s = now_s - last_s
