@@ -21,6 +21,7 @@ from hrt.bus import Bus
 from hrt.clock import Clock
 from hrt.needs import Beliefs, NeedThresholds
 from hrt.negotiation import Awards, Bid, ConflictGroup, Release
+from hrt.tick_engine import TickEngine
 from hrt.world import World
 
 CLUSTER_RADIUS_M = 5.0  # victims this close to one another count as one spot for a round of a carrier
@@ -109,8 +110,11 @@ class RobotBrain:
     # -- ticking -------------------------------------------------------------------------------------------
 
     def tick(self) -> py_trees.common.Status:
-        self.tree.tick_once()
-        return self.tree.status
+        """One tick of its needs tree, by :class:`hrt.tick_engine.TickEngine` (py_trees' decisions, leaner)."""
+        engine = self.__dict__.get("_tick_engine")
+        if engine is None or engine.root is not self.tree:  # built on first use, after setup; again if replaced
+            engine = self._tick_engine = TickEngine(self.tree)
+        return engine.tick()
 
     # -- inbox (called by the runner's router) -------------------------------------------------------------
 

@@ -1,0 +1,264 @@
+"""A lean tick of a py_trees tree: the same decisions as py_trees' own tick, without its per-node overhead.
+
+py_trees stays the definition of the brain: it builds the tree, draws it and keeps every node's state
+(``status``, a composite's ``current_child``). :class:`TickEngine` only replaces the machinery of one tick.
+py_trees ticks through nested generators, formats a debug message per node per tick before the log level is
+checked, builds ``list(Status)`` per node per tick, and re-creates a generator on every stop; in the lockstep
+experiment that was more than a third of the run. The engine compiles the tree once into plain closures that
+call the same ``initialise``/``update``/``terminate`` of the same nodes, in the same order, with the same
+statuses, including preemption (``stop(INVALID)`` cascading down a branch in py_trees' order).
+
+What it covers by its own code, mirroring py_trees 2.x line by line: leaf behaviours (any subclass that
+keeps ``Behaviour.tick``/``Behaviour.stop``), ``Sequence`` and ``Selector`` (memory or not), and decorators
+that keep ``Decorator.tick``/``Decorator.stop`` (Inverter, Timeout, Retry...). Any other node (a
+``Parallel``, ``EternalGuard``, ``OneShot``, a class that overrides ``tick`` or ``stop``) is ticked and
+stopped by py_trees itself, so the engine is never wrong about a node it does not know, only slower.
+
+Not kept: py_trees' debug log lines (when ``py_trees.logging.level`` is DEBUG, :meth:`TickEngine.tick` hands
+the whole tick to py_trees, so they still appear) and the ``iterator`` attribute that py_trees re-creates on
+every stop and never reads. The tree's shape must not change after the engine is built (build a new one).
+``tests/test_tick_engine.py`` holds the engine equal to py_trees, node by node, after every tick.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import py_trees
+from py_trees.behaviour import Behaviour
+from py_trees.common import Status
+from py_trees.composites import Composite, Selector, Sequence
+from py_trees.decorators import Decorator
+
+RUNNING, SUCCESS, FAILURE, INVALID = Status.RUNNING, Status.SUCCESS, Status.FAILURE, Status.INVALID
+_STATUSES = tuple(Status)
+_DEBUG = py_trees.logging.Level.INFO  # below this level py_trees logs every tick: let it do the tick
+
+Tick = Callable[[], Status]
+Stop = Callable[[Status], None]
+
+
+def _checked(node: Behaviour, status: object) -> Status:
+    """As py_trees: an update that returns anything but a Status is logged and read as INVALID."""
+    if status in _STATUSES:
+        return status  # type: ignore[return-value]
+    node.logger.error(f"A behaviour returned an invalid status, setting to INVALID [{status}][{node.name}]")
+    return INVALID
+
+
+def _own_method(node: Behaviour, name: str, *owners: type) -> bool:
+    """Whether ``node``'s class takes method ``name`` unchanged from one of ``owners``."""
+    method = getattr(type(node), name)
+    return any(method is getattr(owner, name) for owner in owners)
+
+
+class TickEngine:
+    """Ticks the tree rooted at ``root`` as ``root.tick_once()`` does, faster.
+
+    >>> engine = TickEngine(tree)   # after tree.setup(...)
+    >>> status = engine.tick()      # same node states as tree.tick_once()
+    """
+
+    def __init__(self, root: Behaviour) -> None:
+        self.root = root
+        self._stops: dict[int, Stop] = {}
+        self._tick = self._compile(root)
+
+    def tick(self) -> Status:
+        """One tick of the whole tree; returns the root's new status."""
+        if py_trees.logging.level < _DEBUG:
+            self.root.tick_once()
+            return self.root.status
+        return self._tick()
+
+    # -- compiling: one closure per node for its tick, one for its stop ------------------------------------
+
+    def _stop_of(self, node: Behaviour) -> Stop:
+        stop = self._stops.get(id(node))
+        if stop is None:
+            stop = self._stops[id(node)] = self._compile_stop(node)
+        return stop
+
+    def _compile_stop(self, node: Behaviour) -> Stop:
+        terminate = node.terminate
+        if isinstance(node, Composite) and _own_method(node, "stop", Composite, Sequence, Selector):
+            children = list(node.children)
+            child_stops = [self._stop_of(c) for c in children]
+            pairs = list(zip(children, child_stops))
+
+            def stop_composite(new_status: Status) -> None:  # Composite.stop
+                if new_status is INVALID:
+                    node.current_child = None
+                    for child, child_stop in pairs:
+                        if child.status is not INVALID:
+                            child_stop(INVALID)
+                terminate(new_status)
+                node.status = new_status
+
+            return stop_composite
+        if isinstance(node, Decorator) and _own_method(node, "stop", Decorator):
+            decorated = node.decorated
+            decorated_stop = self._stop_of(decorated)
+
+            def stop_decorator(new_status: Status) -> None:  # Decorator.stop
+                terminate(new_status)
+                if new_status is INVALID:
+                    decorated_stop(new_status)
+                if decorated.status is RUNNING:
+                    decorated_stop(INVALID)
+                node.status = new_status
+
+            return stop_decorator
+        if not node.children and _own_method(node, "stop", Behaviour):
+
+            def stop_leaf(new_status: Status) -> None:  # Behaviour.stop
+                terminate(new_status)
+                node.status = new_status
+
+            return stop_leaf
+        return node.stop  # a node the engine does not know: py_trees stops it
+
+    def _compile(self, node: Behaviour) -> Tick:
+        if type(node).tick is Sequence.tick:
+            return self._compile_sequence(node)  # type: ignore[arg-type]
+        if type(node).tick is Selector.tick:
+            return self._compile_selector(node)  # type: ignore[arg-type]
+        if isinstance(node, Decorator) and type(node).tick is Decorator.tick:
+            return self._compile_decorator(node)
+        if not node.children and type(node).tick is Behaviour.tick:
+            return self._compile_leaf(node)
+        return self._compile_foreign(node)
+
+    def _compile_foreign(self, node: Behaviour) -> Tick:
+        def tick_foreign() -> Status:
+            # the node's generator yields itself last, after its subtree, and then ends: running it out is
+            # what a py_trees parent sees when it gets the node back
+            for _ in node.tick():
+                pass
+            return node.status
+
+        return tick_foreign
+
+    def _compile_leaf(self, node: Behaviour) -> Tick:
+        initialise, update, stop = node.initialise, node.update, self._stop_of(node)
+
+        def tick_leaf() -> Status:  # Behaviour.tick
+            if node.status is not RUNNING:
+                initialise()
+            new_status = update()
+            if new_status not in _STATUSES:
+                new_status = _checked(node, new_status)
+            if new_status is not RUNNING:
+                stop(new_status)
+            node.status = new_status
+            return new_status
+
+        return tick_leaf
+
+    def _compile_decorator(self, node: Decorator) -> Tick:
+        initialise, update, stop = node.initialise, node.update, self._stop_of(node)
+        tick_decorated = self._compile(node.decorated)
+
+        def tick_decorator() -> Status:  # Decorator.tick
+            if node.status is not RUNNING:
+                initialise()
+            tick_decorated()
+            new_status = update()
+            if new_status not in _STATUSES:
+                new_status = _checked(node, new_status)
+            if new_status is not RUNNING:
+                stop(new_status)
+            node.status = new_status
+            return new_status
+
+        return tick_decorator
+
+    def _compile_sequence(self, node: Sequence) -> Tick:
+        initialise, stop = node.initialise, self._stop_of(node)
+        children = list(node.children)
+        n = len(children)
+        ticks = [self._compile(c) for c in children]
+        stops = [self._stop_of(c) for c in children]
+        memory = node.memory
+        first = children[0] if children else None
+
+        def tick_sequence() -> Status:  # Sequence.tick
+            index = 0
+            if node.status is not RUNNING:
+                node.current_child = first
+                for k in range(n):
+                    if children[k].status is not INVALID:
+                        stops[k](INVALID)
+                initialise()
+            elif memory and node.current_child is not None:
+                index = children.index(node.current_child)
+            else:
+                node.current_child = first
+            if not n:
+                node.current_child = None
+                stop(SUCCESS)
+                return SUCCESS
+            for k in range(index, n):
+                status = ticks[k]()
+                if status is not SUCCESS:
+                    if not memory:  # kill the dangling runners after it
+                        for j in range(k + 1, n):
+                            if children[j].status is not INVALID:
+                                stops[j](INVALID)
+                    if status is not RUNNING:
+                        stop(status)
+                    else:
+                        node.status = status
+                    return status
+                if k + 1 < n:
+                    node.current_child = children[k + 1]
+            stop(SUCCESS)
+            return SUCCESS
+
+        return tick_sequence
+
+    def _compile_selector(self, node: Selector) -> Tick:
+        initialise, stop = node.initialise, self._stop_of(node)
+        children = list(node.children)
+        n = len(children)
+        ticks = [self._compile(c) for c in children]
+        stops = [self._stop_of(c) for c in children]
+        memory = node.memory
+        first = children[0] if children else None
+        last = children[-1] if children else None
+
+        def tick_selector() -> Status:  # Selector.tick
+            if node.status is not RUNNING:
+                node.current_child = first
+                initialise()
+            if not n:
+                node.current_child = None
+                stop(FAILURE)
+                return FAILURE
+            if memory:
+                index = children.index(node.current_child)
+                for j in range(index):  # clear the statuses before the remembered child
+                    if children[j].status is not INVALID:
+                        stops[j](INVALID)
+            else:
+                index = 0
+            previous = node.current_child
+            for k in range(index, n):
+                status = ticks[k]()
+                if status is RUNNING or status is SUCCESS:
+                    child = children[k]
+                    node.current_child = child
+                    if previous is None or previous != child:  # it interrupted: invalidate the lower priorities
+                        for j in range(k + 1, n):
+                            if children[j].status is not INVALID:
+                                stops[j](INVALID)
+                    if status is SUCCESS:
+                        stop(status)
+                    else:
+                        node.status = status
+                    return status
+            stop(FAILURE)
+            node.current_child = last
+            return FAILURE
+
+        return tick_selector
