@@ -198,12 +198,27 @@ class KinematicFleet:
         pairs = pairs[mover[pairs[:, 0]] | mover[pairs[:, 1]]]
         if len(pairs) == 0:
             return proposed
+        # Keep only the pairs that can come inside the safety distance with the steps they propose: every
+        # try below moves a robot at most its proposed step (turned steps are as long), so a pair further
+        # apart than both steps and the safety distance can never be refused (a margin covers rounding).
+        # Most pairs of a crowd are parked neighbours; this leaves the few that matter.
+        step_m = np.zeros(len(self))
+        step_m[moving] = np.sqrt((step * step).sum(axis=1))
+        a, b = pairs[:, 0], pairs[:, 1]
+        apart = self.xy[a] - self.xy[b]
+        apart_m = np.sqrt((apart * apart).sum(axis=1))
+        pairs = pairs[apart_m - step_m[a] - step_m[b] < self.safety_distance_m + 1e-6]
+        if len(pairs) == 0:
+            return proposed
         result = proposed.copy()
         refused = self._refuse_unsafe(result, pairs)
         if not refused.size:
             return result
         wanted = proposed[refused] - self.xy[refused]
         still = refused
+        tried = np.zeros(len(self), dtype=bool)
+        tried[refused] = True
+        pairs = pairs[tried[pairs[:, 0]] | tried[pairs[:, 1]]]  # the tries below only look at these
         for angle in (np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4):
             if not still.size:
                 break
@@ -235,18 +250,19 @@ class KinematicFleet:
             keep = tried[a] | tried[b]
             a, b = a[keep], b[keep]
         d0 = self.xy[a] - self.xy[b]
-        now_ab = np.sqrt((d0 * d0).sum(axis=1))
+        limit = np.minimum(np.sqrt((d0 * d0).sum(axis=1)), d_safe) - 1e-9  # closer than now, and than safe
+        pa, pb, p0, plimit = a, b, d0, limit  # the pairs this pass looks at
         reverted: list[np.ndarray] = []
         for _ in range(len(self)):  # each pass reverts at least one robot, so this ends
-            dd = (result[a] - self.xy[a]) - (result[b] - self.xy[b])
+            dd = (result[pa] - self.xy[pa]) - (result[pb] - self.xy[pb])
             dd2 = (dd * dd).sum(axis=1)
-            t = np.clip(-(d0 * dd).sum(axis=1) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
-            closest = d0 + dd * t[:, None]
+            t = np.clip(-(p0 * dd).sum(axis=1) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
+            closest = p0 + dd * t[:, None]
             closest_ab = np.sqrt((closest * closest).sum(axis=1))
-            worse = (closest_ab < np.minimum(now_ab, d_safe) - 1e-9) & (dd2 > 0)
+            worse = (closest_ab < plimit) & (dd2 > 0)
             if not worse.any():
                 break
-            wa, wb = a[worse], b[worse]
+            wa, wb = pa[worse], pb[worse]
             a_first = (self.energy[wa] < self.energy[wb]) | ((self.energy[wa] == self.energy[wb]) & (wa < wb))
             loser = np.where(a_first, wb, wa)
             winner = np.where(a_first, wa, wb)
@@ -260,6 +276,12 @@ class KinematicFleet:
             revert = np.unique(revert)
             result[revert] = self.xy[revert]
             reverted.append(revert)
+            # Every pair found worse lost a move; a pair that was not worse and kept both moves is still not
+            # worse. So only the pairs of a robot just reverted need looking at again.
+            just = np.zeros(len(self), dtype=bool)
+            just[revert] = True
+            again = just[a] | just[b]
+            pa, pb, p0, plimit = a[again], b[again], d0[again], limit[again]
         if not reverted:
             return np.empty(0, dtype=int)
         return np.unique(np.concatenate(reverted))
@@ -352,10 +374,10 @@ def min_separation_m(xy: np.ndarray) -> float:
 
 
 def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
-    """Index pairs (i < j) of points closer than ``radius_m``, as an (M, 2) array.
+    """Index pairs (i < j) of points closer than ``radius_m``, as an (M, 2) array sorted by (i, j).
 
-    Brute force for small fleets; a uniform grid (cells of ``radius_m``) for large ones, so that a thousand
-    robots cost about as much as their neighbourhoods, not a million distances.
+    Brute force for small fleets; scipy's k-d tree for large ones, so that a thousand robots cost about as
+    much as their neighbourhoods, not a million distances.
     """
     n = len(xy)
     if n < 2:
@@ -366,40 +388,33 @@ def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
         d2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
         keep = d2 < radius_m * radius_m
         return np.column_stack([i[keep], j[keep]])
-    pairs = neighbours(xy, xy, radius_m)
-    return pairs[pairs[:, 0] < pairs[:, 1]]
+    from scipy.spatial import cKDTree  # here, not at the top: importing it costs a small run 0.3 s
+
+    pairs = cKDTree(xy).query_pairs(_tree_radius(radius_m), output_type="ndarray")
+    return _exactly_within(pairs, xy, xy, radius_m)
 
 
 def neighbours(a_xy: np.ndarray, b_xy: np.ndarray, radius_m: float) -> np.ndarray:
-    """Pairs (i, j) with point ``a_xy[i]`` closer than ``radius_m`` to ``b_xy[j]``, by a uniform grid."""
+    """Pairs (i, j) with point ``a_xy[i]`` closer than ``radius_m`` to ``b_xy[j]``, sorted by (i, j)."""
     if len(a_xy) == 0 or len(b_xy) == 0:
         return np.empty((0, 2), dtype=int)
+    from scipy.spatial import cKDTree  # here, not at the top: importing it costs a small run 0.3 s
+
     radius_m = max(float(radius_m), 1e-9)
-    origin = np.minimum(a_xy.min(axis=0), b_xy.min(axis=0))
-    cell_a = np.floor((a_xy - origin) / radius_m).astype(np.int64)
-    cell_b = np.floor((b_xy - origin) / radius_m).astype(np.int64)
-    width = int(max(cell_a[:, 0].max(), cell_b[:, 0].max())) + 3
-    key_a = (cell_a[:, 1] + 1) * width + (cell_a[:, 0] + 1)
-    key_b = (cell_b[:, 1] + 1) * width + (cell_b[:, 0] + 1)
-    order = np.argsort(key_b, kind="stable")
-    sorted_key = key_b[order]
-    found_i, found_j = [], []
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            target = key_a + dy * width + dx
-            lo = np.searchsorted(sorted_key, target, side="left")
-            hi = np.searchsorted(sorted_key, target, side="right")
-            counts = hi - lo
-            total = int(counts.sum())
-            if total == 0:
-                continue
-            src = np.repeat(np.arange(len(a_xy)), counts)
-            offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-            found_i.append(src)
-            found_j.append(order[np.repeat(lo, counts) + offsets])
-    if not found_i:
-        return np.empty((0, 2), dtype=int)
-    i, j = np.concatenate(found_i), np.concatenate(found_j)
+    found = cKDTree(a_xy).sparse_distance_matrix(cKDTree(b_xy), _tree_radius(radius_m), output_type="ndarray")
+    return _exactly_within(np.column_stack([found["i"], found["j"]]), a_xy, b_xy, radius_m)
+
+
+def _tree_radius(radius_m: float) -> float:
+    # the tree measures distances its own way: ask a little wider, then keep exactly what d2 < r^2 keeps
+    return float(radius_m) * (1.0 + 1e-9) + 1e-12
+
+
+def _exactly_within(pairs: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray, radius_m: float) -> np.ndarray:
+    """The candidate ``pairs`` whose points are closer than ``radius_m`` by one fixed formula, sorted."""
+    pairs = pairs.reshape(-1, 2).astype(np.intp, copy=False)
+    i, j = pairs[:, 0], pairs[:, 1]
     d = a_xy[i] - b_xy[j]
     keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < radius_m * radius_m
-    return np.column_stack([i[keep], j[keep]])
+    pairs = pairs[keep]
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]

@@ -5,7 +5,7 @@ import pytest
 
 from hrt.body import Body, BodyMode
 from hrt.capabilities import RobotKind
-from hrt.kinematics import KinematicFleet, close_pairs, min_separation_m
+from hrt.kinematics import KinematicFleet, close_pairs, min_separation_m, neighbours
 
 CARRIER_PER_M = 0.045 / 100 / 0.1  # 0.045 % of a battery per 0.1 m step
 
@@ -122,14 +122,27 @@ def test_a_crowd_keeps_its_distance():
         assert min_separation_m(f.xy) >= 1.5 - 1e-9
 
 
-def test_close_pairs_on_the_grid_matches_brute_force():
+def test_close_pairs_by_the_tree_match_brute_force():
     rng = np.random.default_rng(2)
     xy = rng.uniform(0, 100, (400, 2))
-    pairs = {tuple(p) for p in close_pairs(xy, 4.0).tolist()}
+    xy[0], xy[1] = (10.0, 10.0), (14.0, 10.0)  # exactly at the radius: not closer than it
+    found = close_pairs(xy, 4.0)
     d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-    expected = {(i, j) for i in range(400) for j in range(i + 1, 400) if d[i, j] < 4.0}
-    assert pairs == expected
+    expected = [(i, j) for i in range(400) for j in range(i + 1, 400) if d[i, j] < 4.0]
+    assert found.tolist() == [list(p) for p in expected]  # sorted by (i, j)
+    assert (0, 1) not in {tuple(p) for p in found.tolist()}
     assert min_separation_m(xy) == pytest.approx(d[np.triu_indices(400, 1)].min())
+
+
+def test_neighbours_between_two_sets_match_brute_force():
+    rng = np.random.default_rng(3)
+    a, b = rng.uniform(0, 50, (120, 2)), rng.uniform(0, 50, (300, 2))
+    a[0], b[0] = (10.0, 10.0), (10.0, 12.5)  # exactly at the radius: not closer than it
+    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    expected = [[i, j] for i in range(120) for j in range(300) if d[i, j] < 2.5]
+    assert neighbours(a, b, 2.5).tolist() == expected
+    assert [0, 0] not in expected
+    assert neighbours(a[:0], b, 2.5).shape == (0, 2)
 
 
 def test_obstacle_encounters_cost_time_and_energy():

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hrt.capabilities import RobotKind
+from hrt.kinematics import KinematicFleet
 from hrt.runner import Trial
 from hrt.scenario import load_scenario, packaged_names
 
@@ -63,3 +65,91 @@ def test_the_lean_tick_decides_as_py_trees_after_every_decision(name):
                 trial.clock.advance(sim.physics_dt_s)
     assert preempted > 0  # a running branch was cut off by a more urgent need at least once
     assert lean.result() == reference.result()
+
+
+# -- the safety reflex: the fleet's pruned search against the plain algorithm --------------------------------
+
+
+def plain_safety_filter(fleet: KinematicFleet, proposed: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """The reflex as ``hrt.kinematics`` documents it, without its shortcuts: every pair of robots, every pass
+    over all of them (the oracle the fleet's faster search must agree with)."""
+    n = len(fleet)
+    i, j = np.triu_indices(n, k=1)
+    mover = np.zeros(n, dtype=bool)
+    mover[moving] = True
+    pairs = np.column_stack([i, j])[mover[i] | mover[j]]
+    result = proposed.copy()
+    refused = plain_refuse(fleet, result, pairs)
+    if not refused.size:
+        return result
+    wanted = proposed[refused] - fleet.xy[refused]
+    still = refused
+    for angle in (np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4):
+        if not still.size:
+            break
+        c, s = np.cos(angle), np.sin(angle)
+        turn = wanted[np.searchsorted(refused, still)]
+        trial = result.copy()
+        trial[still] = fleet.xy[still] + np.column_stack([c * turn[:, 0] - s * turn[:, 1], s * turn[:, 0] + c * turn[:, 1]])
+        back = plain_refuse(fleet, trial, pairs, only=still)
+        accepted = np.setdiff1d(still, back)
+        result[accepted] = trial[accepted]
+        still = back
+    fleet.blocked_moves += len(still)
+    return result
+
+
+def plain_refuse(fleet: KinematicFleet, result: np.ndarray, pairs: np.ndarray, only: np.ndarray | None = None):
+    xy, energy = fleet.xy, fleet.energy
+    a, b = pairs[:, 0], pairs[:, 1]
+    if only is not None:
+        keep = np.isin(a, only) | np.isin(b, only)
+        a, b = a[keep], b[keep]
+    d0 = xy[a] - xy[b]
+    now_ab = np.sqrt((d0 * d0).sum(axis=1))
+    reverted = []
+    while True:
+        dd = (result[a] - xy[a]) - (result[b] - xy[b])
+        dd2 = (dd * dd).sum(axis=1)
+        t = np.clip(-(d0 * dd).sum(axis=1) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
+        closest = d0 + dd * t[:, None]
+        worse = (np.sqrt((closest * closest).sum(axis=1)) < np.minimum(now_ab, fleet.safety_distance_m) - 1e-9) & (dd2 > 0)
+        if not worse.any():
+            break
+        wa, wb = a[worse], b[worse]
+        a_first = (energy[wa] < energy[wb]) | ((energy[wa] == energy[wb]) & (wa < wb))
+        loser, winner = np.where(a_first, wb, wa), np.where(a_first, wa, wb)
+        revert = np.where(np.any(result[loser] != xy[loser], axis=1), loser, winner)
+        if only is not None:
+            revert = np.where(np.isin(revert, only), revert, np.where(revert == loser, winner, loser))
+        revert = np.unique(revert)
+        result[revert] = xy[revert]
+        reverted.append(revert)
+    return np.unique(np.concatenate(reverted)) if reverted else np.empty(0, dtype=int)
+
+
+def crowd(n: int, seed: int) -> KinematicFleet:
+    """``n`` robots on berths 2 m apart (safety distance 1.5 m), some of them fast, all crossing the crowd."""
+    rng = np.random.default_rng(seed)
+    side = int(np.ceil(np.sqrt(n)))
+    xy = np.array([(2.0 * (k % side), 2.0 * (k // side)) for k in range(n)])
+    fleet = KinematicFleet([f"r{k}" for k in range(n)], [RobotKind.CARRIER] * n, xy,
+                           energy_per_m=np.full(n, 0.0045), safety_distance_m=1.5, rng=rng)
+    fleet.energy[:] = rng.choice([0.5, 0.7, 0.9], n)  # ties in the right of way, broken by index
+    centre = xy.mean(axis=0)
+    for k in rng.choice(n, max(2, n * 2 // 3), replace=False):
+        goal = 2 * centre - xy[k] + rng.uniform(-1.0, 1.0, 2)  # through the middle of the crowd
+        fleet.goto(int(k), goal[0], goal[1], rng.choice([1.0, 2.0, 5.0]))
+    return fleet
+
+
+@pytest.mark.parametrize("n, seed", [(6, 0), (12, 1), (40, 2), (150, 3)])
+def test_the_safety_reflex_refuses_and_steers_exactly_as_the_plain_algorithm(n, seed):
+    fast, plain = crowd(n, seed), crowd(n, seed)
+    plain._safety_filter = lambda proposed, moving: plain_safety_filter(plain, proposed, moving)
+    for step in range(40):
+        fast.step(0.25)
+        plain.step(0.25)
+        assert fast.xy.tobytes() == plain.xy.tobytes(), f"step {step}"
+        assert fast.blocked_moves == plain.blocked_moves
+    assert plain.blocked_moves > 0  # the crowd did make the reflex refuse and steer
