@@ -187,27 +187,23 @@ class KinematicFleet:
         around (its step turned by 45, 90 and 135 degrees either side) before it stops for this step.
         ``moving``: indices of the robots that propose a move.
         """
+        n = len(self)
         step = proposed[moving] - self.xy[moving]
-        max_step = float(np.sqrt((step * step).sum(axis=1).max(initial=0.0)))
+        step_m = np.zeros(n)
+        step_m[moving] = np.sqrt(step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1])
         # every pair that could meet during this step: within reach of each other, at least one moving
-        pairs = close_pairs(self.xy, self.safety_distance_m + 2.0 * max_step + 1e-9)
+        pairs = close_pairs(self.xy, self.safety_distance_m + 2.0 * float(step_m.max(initial=0.0)) + 1e-9)
         if len(pairs) == 0:
             return proposed
-        mover = np.zeros(len(self), dtype=bool)
-        mover[moving] = True
-        pairs = pairs[mover[pairs[:, 0]] | mover[pairs[:, 1]]]
-        if len(pairs) == 0:
-            return proposed
-        # Keep only the pairs that can come inside the safety distance with the steps they propose: every
-        # try below moves a robot at most its proposed step (turned steps are as long), so a pair further
-        # apart than both steps and the safety distance can never be refused (a margin covers rounding).
-        # Most pairs of a crowd are parked neighbours; this leaves the few that matter.
-        step_m = np.zeros(len(self))
-        step_m[moving] = np.sqrt((step * step).sum(axis=1))
         a, b = pairs[:, 0], pairs[:, 1]
+        # Keep only the pairs that can come inside the safety distance with the steps they propose (which
+        # drops the pairs where neither moves): every try below moves a robot at most its proposed step
+        # (turned steps are as long), so a pair further apart than both steps and the safety distance can
+        # never be refused (a margin covers rounding). Most pairs of a crowd are parked neighbours.
         apart = self.xy[a] - self.xy[b]
-        apart_m = np.sqrt((apart * apart).sum(axis=1))
-        pairs = pairs[apart_m - step_m[a] - step_m[b] < self.safety_distance_m + 1e-6]
+        apart_m = np.sqrt(apart[:, 0] * apart[:, 0] + apart[:, 1] * apart[:, 1])
+        reach_m = step_m[a] + step_m[b]
+        pairs = pairs[(reach_m > 0) & (apart_m - reach_m < self.safety_distance_m + 1e-6)]
         if len(pairs) == 0:
             return proposed
         result = proposed.copy()
@@ -216,7 +212,7 @@ class KinematicFleet:
             return result
         wanted = proposed[refused] - self.xy[refused]
         still = refused
-        tried = np.zeros(len(self), dtype=bool)
+        tried = np.zeros(n, dtype=bool)
         tried[refused] = True
         pairs = pairs[tried[pairs[:, 0]] | tried[pairs[:, 1]]]  # the tries below only look at these
         for angle in (np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4):
@@ -228,7 +224,9 @@ class KinematicFleet:
             trial = result.copy()
             trial[still] = self.xy[still] + turned
             back = self._refuse_unsafe(trial, pairs, only=still)
-            accepted = np.setdiff1d(still, back)
+            refused_again = np.zeros(n, dtype=bool)
+            refused_again[back] = True
+            accepted = still[~refused_again[still]]
             result[accepted] = trial[accepted]
             still = back
         self.blocked_moves += len(still)
@@ -242,49 +240,48 @@ class KinematicFleet:
         end points, means two robots can never pass through each other between two steps. ``pairs`` are the
         candidate pairs. With ``only``, only those robots may be reverted (the others' moves are accepted).
         """
-        d_safe = self.safety_distance_m
+        n, xy, energy = len(self), self.xy, self.energy
         a, b = pairs[:, 0], pairs[:, 1]
         if only is not None:  # pairs without a robot being tried were settled already
-            tried = np.zeros(len(self), dtype=bool)
+            tried = np.zeros(n, dtype=bool)
             tried[only] = True
             keep = tried[a] | tried[b]
             a, b = a[keep], b[keep]
-        d0 = self.xy[a] - self.xy[b]
-        limit = np.minimum(np.sqrt((d0 * d0).sum(axis=1)), d_safe) - 1e-9  # closer than now, and than safe
+        d0 = xy[a] - xy[b]
+        # closer than they are now, and than the safety distance
+        limit = np.minimum(np.sqrt(d0[:, 0] * d0[:, 0] + d0[:, 1] * d0[:, 1]), self.safety_distance_m) - 1e-9
         pa, pb, p0, plimit = a, b, d0, limit  # the pairs this pass looks at
-        reverted: list[np.ndarray] = []
-        for _ in range(len(self)):  # each pass reverts at least one robot, so this ends
-            dd = (result[pa] - self.xy[pa]) - (result[pb] - self.xy[pb])
-            dd2 = (dd * dd).sum(axis=1)
-            t = np.clip(-(p0 * dd).sum(axis=1) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
-            closest = p0 + dd * t[:, None]
-            closest_ab = np.sqrt((closest * closest).sum(axis=1))
-            worse = (closest_ab < plimit) & (dd2 > 0)
+        reverted = np.zeros(n, dtype=bool)
+        for _ in range(n):  # each pass reverts at least one robot, so this ends
+            dd = (result[pa] - xy[pa]) - (result[pb] - xy[pb])
+            dx, dy = dd[:, 0], dd[:, 1]
+            dd2 = dx * dx + dy * dy
+            t = np.clip(-(p0[:, 0] * dx + p0[:, 1] * dy) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
+            cx, cy = p0[:, 0] + dx * t, p0[:, 1] + dy * t  # closest approach during the step
+            worse = (np.sqrt(cx * cx + cy * cy) < plimit) & (dd2 > 0)
             if not worse.any():
                 break
             wa, wb = pa[worse], pb[worse]
-            a_first = (self.energy[wa] < self.energy[wb]) | ((self.energy[wa] == self.energy[wb]) & (wa < wb))
+            a_first = (energy[wa] < energy[wb]) | ((energy[wa] == energy[wb]) & (wa < wb))
             loser = np.where(a_first, wb, wa)
             winner = np.where(a_first, wa, wb)
-            loser_moved = np.any(result[loser] != self.xy[loser], axis=1)
+            loser_moved = (result[loser, 0] != xy[loser, 0]) | (result[loser, 1] != xy[loser, 1])
             revert = np.where(loser_moved, loser, winner)
             if only is not None:
                 # a robot whose move is already accepted keeps it; the one still being tried gives way
-                keep = np.isin(revert, only)
+                keep = tried[revert]
                 other = np.where(revert == loser, winner, loser)
                 revert = np.where(keep, revert, other)
-            revert = np.unique(revert)
-            result[revert] = self.xy[revert]
-            reverted.append(revert)
+            just = np.zeros(n, dtype=bool)
+            just[revert] = True
+            revert = np.flatnonzero(just)
+            result[revert] = xy[revert]
+            reverted |= just
             # Every pair found worse lost a move; a pair that was not worse and kept both moves is still not
             # worse. So only the pairs of a robot just reverted need looking at again.
-            just = np.zeros(len(self), dtype=bool)
-            just[revert] = True
             again = just[a] | just[b]
             pa, pb, p0, plimit = a[again], b[again], d0[again], limit[again]
-        if not reverted:
-            return np.empty(0, dtype=int)
-        return np.unique(np.concatenate(reverted))
+        return np.flatnonzero(reverted)
 
     # -- views ---------------------------------------------------------------------------------------------
 
