@@ -164,27 +164,28 @@ class World:
         ranges = np.asarray(sensing_range_m, dtype=float)
         waiting = self.status == VictimStatus.WAITING
         if len(xy) * len(self.victims_xy) <= 100_000:
-            d2 = ((xy[:, None, :] - self.victims_xy[None, :, :]) ** 2).sum(axis=2)
-            inside = d2 <= ranges[:, None] ** 2
-            self.discovered[(inside & waiting).any(axis=0)] = True
-            return [(np.flatnonzero(row & waiting), np.flatnonzero(row & ~waiting)) for row in inside]
-        from hrt.kinematics import neighbours  # the grid search lives with the fleet
+            dx = xy[:, 0, None] - self.victims_xy[None, :, 0]
+            dy = xy[:, 1, None] - self.victims_xy[None, :, 1]
+            inside = dx * dx + dy * dy <= (ranges * ranges)[:, None]
+            seen = inside & waiting
+            self.discovered[seen.any(axis=0)] = True
+            robot_w, victim_w = np.nonzero(seen)
+            robot_g, victim_g = np.nonzero(inside & ~waiting)
+        else:
+            from hrt.kinematics import neighbours  # the spatial search lives with the fleet
 
-        pairs = neighbours(xy, self.victims_xy, float(ranges.max()) + 1e-9)
-        robot, victim = pairs[:, 0], pairs[:, 1]
-        d = xy[robot] - self.victims_xy[victim]
-        keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= ranges[robot] ** 2
-        robot, victim = robot[keep], victim[keep]
-        order = np.lexsort((victim, robot))
-        robot, victim = robot[order], victim[order]
-        self.discovered[victim[waiting[victim]]] = True
-        bounds = np.searchsorted(robot, np.arange(len(xy) + 1))
-        out = []
-        for k in range(len(xy)):
-            ids = victim[bounds[k]:bounds[k + 1]]
-            w = waiting[ids]
-            out.append((ids[w], ids[~w]))
-        return out
+            pairs = neighbours(xy, self.victims_xy, float(ranges.max()) + 1e-9)  # sorted by robot, victim
+            robot, victim = pairs[:, 0], pairs[:, 1]
+            d = xy[robot] - self.victims_xy[victim]
+            keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= ranges[robot] ** 2
+            robot, victim = robot[keep], victim[keep]
+            w = waiting[victim]
+            self.discovered[victim[w]] = True
+            robot_w, victim_w, robot_g, victim_g = robot[w], victim[w], robot[~w], victim[~w]
+        # one search for every robot's share of the pairs (both lists are sorted by robot, then victim)
+        rows = np.arange(len(xy) + 1)
+        bw, bg = np.searchsorted(robot_w, rows).tolist(), np.searchsorted(robot_g, rows).tolist()
+        return [(victim_w[bw[k]:bw[k + 1]], victim_g[bg[k]:bg[k + 1]]) for k in range(len(xy))]
 
     def waiting_mask(self) -> np.ndarray:
         """What a robot whose sensing covers the whole map sees: which victims wait (a fresh array)."""

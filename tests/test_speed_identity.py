@@ -16,6 +16,7 @@ from hrt.capabilities import RobotKind
 from hrt.kinematics import KinematicFleet
 from hrt.runner import Trial
 from hrt.scenario import load_scenario, packaged_names
+from hrt.world import Place, Rect, VictimStatus, World, WorldSpec
 
 DECISIONS = {"large": 12}  # a thousand robots ticked twice by py_trees: a few seconds of the suite
 
@@ -153,3 +154,38 @@ def test_the_safety_reflex_refuses_and_steers_exactly_as_the_plain_algorithm(n, 
         assert fast.xy.tobytes() == plain.xy.tobytes(), f"step {step}"
         assert fast.blocked_moves == plain.blocked_moves
     assert plain.blocked_moves > 0  # the crowd did make the reflex refuse and steer
+
+
+# -- sensing: the world's batched search against the plain one, robot by robot ------------------------------
+
+
+def plain_sense(world: World, xy: np.ndarray, ranges: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    waiting = world.status == VictimStatus.WAITING
+    out = []
+    for k in range(len(xy)):
+        d = world.victims_xy - xy[k]
+        inside = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= ranges[k] ** 2
+        world.discovered[inside & waiting] = True
+        out.append((np.flatnonzero(inside & waiting), np.flatnonzero(inside & ~waiting)))
+    return out
+
+
+@pytest.mark.parametrize("robots, victims", [(3, 130), (40, 2000), (300, 2000)])  # the dense path, then the tree
+def test_sensing_finds_what_each_robot_alone_would_find(robots, victims):
+    rng = np.random.default_rng(robots)
+    spec = WorldSpec(area=Rect(-200, 200, -250, 250), shelter=Place(0.0, 0.0, radius_m=10.0),
+                     charger=Place(0.0, -100.0, radius_m=10.0), rescue_area=Rect(-150, 150, 40, 200),
+                     victims=victims, victim_clusters=max(1, victims // 50), cluster_spread_m=5.0)
+    fast, plain = World.generate(spec, np.random.default_rng(0)), World.generate(spec, np.random.default_rng(0))
+    for world in (fast, plain):
+        world.status[::3] = VictimStatus.CARRIED  # some are gone: a robot that sees their place forgets them
+    xy = fast.victims_xy[rng.choice(victims, robots)] + rng.normal(0.0, 1.0, (robots, 2))  # among victims
+    ranges = rng.choice([1.5, 2.0, 20.0], robots)
+    ranges[0] = 500.0  # one sees everything
+    got, expected = fast.sense(xy, ranges), plain_sense(plain, xy, ranges)
+    assert len(got) == robots
+    for (w, g), (ew, eg) in zip(got, expected):
+        assert w.tolist() == ew.tolist() and g.tolist() == eg.tolist()
+        assert w.dtype == ew.dtype and g.dtype == eg.dtype
+    assert (fast.discovered == plain.discovered).all()
+    assert sum(len(w) for w, _ in got[1:]) > 0 and sum(len(g) for _, g in got[1:]) > 0
