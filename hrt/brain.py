@@ -36,15 +36,19 @@ def _neighbour_counts(xy: np.ndarray, radius_m: float, near: np.ndarray) -> np.n
 
     With many points, only the ``NEIGHBOURHOOD_KEPT`` nearest to the robot (smallest ``near``) are counted;
     the others count 0 (they are too far to be its first pick anyway)."""
+    r2 = radius_m * radius_m
+    x, y = xy[:, 0], xy[:, 1]
     if len(xy) <= 400:
-        d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
-        return (d2 <= radius_m * radius_m).sum(axis=1) - 1
+        dx, dy = x[:, None] - x[None, :], y[:, None] - y[None, :]
+        return np.count_nonzero(dx * dx + dy * dy <= r2, axis=1) - 1
     counts = np.zeros(len(xy), dtype=int)
     some = np.argpartition(near, NEIGHBOURHOOD_KEPT)[:NEIGHBOURHOOD_KEPT]
-    lo, hi = xy[some].min(axis=0) - radius_m, xy[some].max(axis=0) + radius_m
-    around = xy[((xy >= lo) & (xy <= hi)).all(axis=1)]  # only points that can be within reach of those
-    d2 = ((xy[some][:, None, :] - around[None, :, :]) ** 2).sum(axis=2)
-    counts[some] = (d2 <= radius_m * radius_m).sum(axis=1) - 1
+    sx, sy = x[some], y[some]
+    # only points that can be within reach of those
+    around = (x >= sx.min() - radius_m) & (x <= sx.max() + radius_m) & (y >= sy.min() - radius_m) & (y <= sy.max() + radius_m)
+    ax, ay = x[around], y[around]
+    dx, dy = sx[:, None] - ax[None, :], sy[:, None] - ay[None, :]
+    counts[some] = np.count_nonzero(dx * dx + dy * dy <= r2, axis=1) - 1
     return counts
 
 

@@ -189,3 +189,26 @@ def test_sensing_finds_what_each_robot_alone_would_find(robots, victims):
         assert w.dtype == ew.dtype and g.dtype == eg.dtype
     assert (fast.discovered == plain.discovered).all()
     assert sum(len(w) for w, _ in got[1:]) > 0 and sum(len(g) for _, g in got[1:]) > 0
+
+
+# -- a carrier's count of victims around each candidate, against counting one by one ----------------------
+
+
+@pytest.mark.parametrize("points", [1, 30, 400, 401, 2000])  # all counted, then only the nearest few
+def test_neighbour_counts_are_the_counts_one_by_one(points):
+    from hrt.brain import NEIGHBOURHOOD_KEPT, _neighbour_counts
+
+    rng = np.random.default_rng(points)
+    sites = rng.uniform(0, 300, (40, 2))
+    xy = sites[rng.integers(0, 40, points)] + rng.normal(0.0, 5.0, (points, 2))
+    xy[-1] = xy[0] + (3.0, 4.0)  # 5 m apart, on the boundary (up to rounding)
+    near = np.hypot(*(xy - (150.0, 0.0)).T)
+    counted = (np.arange(points) if points <= 400
+               else np.argpartition(near, NEIGHBOURHOOD_KEPT)[:NEIGHBOURHOOD_KEPT])
+    expected = np.zeros(points, dtype=int)
+    for i in counted:
+        d = xy - xy[i]
+        expected[i] = sum(1 for j in range(points) if j != i and d[j, 0] * d[j, 0] + d[j, 1] * d[j, 1] <= 25.0)
+    got = _neighbour_counts(xy, 5.0, near)
+    assert got.tolist() == expected.tolist()
+    assert points == 1 or expected.sum() > 0
