@@ -6,7 +6,8 @@ py_trees ticks through nested generators, formats a debug message per node per t
 checked, builds ``list(Status)`` per node per tick, and re-creates a generator on every stop; in the lockstep
 experiment that was more than a third of the run. The engine compiles the tree once into plain closures that
 call the same ``initialise``/``update``/``terminate`` of the same nodes, in the same order, with the same
-statuses, including preemption (``stop(INVALID)`` cascading down a branch in py_trees' order).
+statuses, including preemption (``stop(INVALID)`` cascading down a branch in py_trees' order). An
+``initialise`` or ``terminate`` a class does not override is py_trees' empty default, and is not called.
 
 What it covers by its own code, mirroring py_trees 2.x line by line: leaf behaviours (any subclass that
 keeps ``Behaviour.tick``/``Behaviour.stop``), ``Sequence`` and ``Selector`` (memory or not), and decorators
@@ -38,12 +39,23 @@ Tick = Callable[[], Status]
 Stop = Callable[[Status], None]
 
 
+def _nothing(*_: object) -> None:
+    pass
+
+
 def _checked(node: Behaviour, status: object) -> Status:
     """As py_trees: an update that returns anything but a Status is logged and read as INVALID."""
     if status in _STATUSES:
         return status  # type: ignore[return-value]
     node.logger.error(f"A behaviour returned an invalid status, setting to INVALID [{status}][{node.name}]")
     return INVALID
+
+
+def _hook(node: Behaviour, name: str) -> Callable | None:
+    """The node's ``initialise`` or ``terminate``, or None when its class keeps py_trees' empty default."""
+    if getattr(type(node), name) is getattr(Behaviour, name):
+        return None
+    return getattr(node, name)
 
 
 def _own_method(node: Behaviour, name: str, *owners: type) -> bool:
@@ -80,7 +92,7 @@ class TickEngine:
         return stop
 
     def _compile_stop(self, node: Behaviour) -> Stop:
-        terminate = node.terminate
+        terminate = _hook(node, "terminate") or _nothing
         if isinstance(node, Composite) and _own_method(node, "stop", Composite, Sequence, Selector):
             children = list(node.children)
             child_stops = [self._stop_of(c) for c in children]
@@ -125,7 +137,7 @@ class TickEngine:
             return self._compile_selector(node)  # type: ignore[arg-type]
         if isinstance(node, Decorator) and type(node).tick is Decorator.tick:
             return self._compile_decorator(node)
-        if not node.children and type(node).tick is Behaviour.tick:
+        if not node.children and type(node).tick is Behaviour.tick and _own_method(node, "stop", Behaviour):
             return self._compile_leaf(node)
         return self._compile_foreign(node)
 
@@ -140,23 +152,37 @@ class TickEngine:
         return tick_foreign
 
     def _compile_leaf(self, node: Behaviour) -> Tick:
-        initialise, update, stop = node.initialise, node.update, self._stop_of(node)
+        # Behaviour.tick, with Behaviour.stop inlined (its terminate, then the status set below)
+        initialise, update = _hook(node, "initialise"), node.update
+        terminate = _hook(node, "terminate")
+        if terminate is None:
 
-        def tick_leaf() -> Status:  # Behaviour.tick
-            if node.status is not RUNNING:
+            def tick_leaf() -> Status:
+                if initialise is not None and node.status is not RUNNING:
+                    initialise()
+                new_status = update()
+                if new_status not in _STATUSES:
+                    new_status = _checked(node, new_status)
+                node.status = new_status
+                return new_status
+
+            return tick_leaf
+
+        def tick_leaf_terminating() -> Status:
+            if initialise is not None and node.status is not RUNNING:
                 initialise()
             new_status = update()
             if new_status not in _STATUSES:
                 new_status = _checked(node, new_status)
             if new_status is not RUNNING:
-                stop(new_status)
+                terminate(new_status)
             node.status = new_status
             return new_status
 
-        return tick_leaf
+        return tick_leaf_terminating
 
     def _compile_decorator(self, node: Decorator) -> Tick:
-        initialise, update, stop = node.initialise, node.update, self._stop_of(node)
+        initialise, update, stop = _hook(node, "initialise") or _nothing, node.update, self._stop_of(node)
         tick_decorated = self._compile(node.decorated)
 
         def tick_decorator() -> Status:  # Decorator.tick
@@ -174,7 +200,7 @@ class TickEngine:
         return tick_decorator
 
     def _compile_sequence(self, node: Sequence) -> Tick:
-        initialise, stop = node.initialise, self._stop_of(node)
+        initialise, stop = _hook(node, "initialise"), self._stop_of(node)
         children = list(node.children)
         n = len(children)
         ticks = [self._compile(c) for c in children]
@@ -189,7 +215,8 @@ class TickEngine:
                 for k in range(n):
                     if children[k].status is not INVALID:
                         stops[k](INVALID)
-                initialise()
+                if initialise is not None:
+                    initialise()
             elif memory and node.current_child is not None:
                 index = children.index(node.current_child)
             else:
@@ -218,7 +245,7 @@ class TickEngine:
         return tick_sequence
 
     def _compile_selector(self, node: Selector) -> Tick:
-        initialise, stop = node.initialise, self._stop_of(node)
+        initialise, stop = _hook(node, "initialise"), self._stop_of(node)
         children = list(node.children)
         n = len(children)
         ticks = [self._compile(c) for c in children]
@@ -230,7 +257,8 @@ class TickEngine:
         def tick_selector() -> Status:  # Selector.tick
             if node.status is not RUNNING:
                 node.current_child = first
-                initialise()
+                if initialise is not None:
+                    initialise()
             if not n:
                 node.current_child = None
                 stop(FAILURE)

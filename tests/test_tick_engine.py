@@ -39,6 +39,21 @@ class Scripted(py_trees.behaviour.Behaviour):
         self.log.append((self.name, "terminate", new_status))
 
 
+class Quiet(Scripted):
+    """A leaf with py_trees' empty initialise and terminate (the engine skips calling them)."""
+
+    initialise = py_trees.behaviour.Behaviour.initialise
+    terminate = py_trees.behaviour.Behaviour.terminate
+
+
+class OwnStop(Scripted):
+    """A leaf that overrides ``stop`` itself: the engine must leave its stopping to py_trees."""
+
+    def stop(self, new_status: Status) -> None:
+        self.log.append((self.name, "stop", new_status))
+        super().stop(new_status)
+
+
 class Logged(py_trees.composites.Sequence):
     """A composite with lifecycle hooks of its own (py_trees calls them too)."""
 
@@ -75,7 +90,7 @@ def random_tree(seed: int, log: list, depth: int = 0) -> py_trees.behaviour.Beha
         roll = rng.random()
         if depth >= 4 or roll < 0.35:
             script = [rng.choice((S, F, R, R)) for _ in range(rng.randint(1, 6))]
-            return Scripted(name, script, log)
+            return rng.choice((Scripted, Scripted, Scripted, Quiet, OwnStop))(name, script, log)
         if roll < 0.5:
             return rng.choice(DECORATORS)(name, build(depth + 1))
         children = [build(depth + 1) for _ in range(rng.randint(0 if roll < 0.52 else 1, 4))]
