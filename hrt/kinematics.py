@@ -92,15 +92,19 @@ class KinematicFleet:
 
     # -- commands (through FleetBody) ----------------------------------------------------------------------
 
+    # The commands and accessors below run several times per robot per decision: they read single elements
+    # with .item() (a Python number) rather than indexing (a numpy scalar, several times slower to compare).
+
     def goto(self, i: int, x_m: float, y_m: float, speed_m_s: float) -> None:
-        if self.mode[i] in (STOPPED, FAULT, CHARGING):
+        if self.mode.item(i) in (STOPPED, FAULT, CHARGING):
             return
-        self.goal[i] = (x_m, y_m)
+        self.goal[i, 0] = x_m
+        self.goal[i, 1] = y_m
         self.speed[i] = max(0.0, speed_m_s)
         self.mode[i] = MOVING
 
     def hold(self, i: int) -> None:
-        if self.mode[i] in (STOPPED, FAULT, CHARGING):
+        if self.mode.item(i) in (STOPPED, FAULT, CHARGING):
             return
         self.goal[i] = self.xy[i]
         self.mode[i] = HOLDING
@@ -110,21 +114,21 @@ class KinematicFleet:
         self.mode[i] = STOPPED
 
     def release(self, i: int) -> None:
-        if self.mode[i] == STOPPED:
+        if self.mode.item(i) == STOPPED:
             self.mode[i] = HOLDING
 
     def busy(self, i: int, duration_s: float) -> None:
         """Stay in place for ``duration_s`` (handling a victim); the body reports HOLDING meanwhile."""
         self.hold(i)
-        self.busy_until_s[i] = max(self.busy_until_s[i], self.now_s + duration_s)
+        self.busy_until_s[i] = max(self.busy_until_s.item(i), self.now_s + duration_s)
 
     def is_busy(self, i: int) -> bool:
         """A busy period, an obstacle being tackled or a charge keeps robot ``i`` in place."""
-        return self.now_s < self.busy_until_s[i] or self.mode[i] == CHARGING
+        return self.now_s < self.busy_until_s.item(i) or self.mode.item(i) == CHARGING
 
     def charge(self, i: int, duration_s: float) -> None:
         """Charge in place for ``duration_s``, then full and HOLDING. A latched stop or a fault wins."""
-        if self.mode[i] in (STOPPED, FAULT):
+        if self.mode.item(i) in (STOPPED, FAULT):
             return
         self.goal[i] = self.xy[i]
         self.mode[i] = CHARGING
@@ -328,11 +332,11 @@ class FleetBody:
 
     @property
     def energy_fraction(self) -> float:
-        return float(self.fleet.energy[self.index])
+        return self.fleet.energy.item(self.index)
 
     @property
     def mode(self) -> BodyMode:
-        return MODES[self.fleet.mode[self.index]]
+        return MODES[self.fleet.mode.item(self.index)]
 
     def busy(self, duration_s: float) -> None:
         self.fleet.busy(self.index, duration_s)
