@@ -91,19 +91,33 @@ class TickEngine:
             stop = self._stops[id(node)] = self._compile_stop(node)
         return stop
 
+    def _stop_or_none(self, node: Behaviour) -> Stop | None:
+        """None when stopping ``node`` only sets its status (a leaf with py_trees' stop and no terminate)."""
+        if not node.children and _own_method(node, "stop", Behaviour) and _hook(node, "terminate") is None:
+            return None
+        return self._stop_of(node)
+
+    def _finish_or_none(self, node: Behaviour) -> Stop | None:
+        """None when stopping composite ``node`` with SUCCESS or FAILURE only sets its status."""
+        if _own_method(node, "stop", Composite, Sequence, Selector) and _hook(node, "terminate") is None:
+            return None
+        return self._stop_of(node)
+
     def _compile_stop(self, node: Behaviour) -> Stop:
         terminate = _hook(node, "terminate") or _nothing
         if isinstance(node, Composite) and _own_method(node, "stop", Composite, Sequence, Selector):
             children = list(node.children)
-            child_stops = [self._stop_of(c) for c in children]
-            pairs = list(zip(children, child_stops))
+            pairs = [(c, self._stop_or_none(c)) for c in children]
 
             def stop_composite(new_status: Status) -> None:  # Composite.stop
                 if new_status is INVALID:
                     node.current_child = None
                     for child, child_stop in pairs:
                         if child.status is not INVALID:
-                            child_stop(INVALID)
+                            if child_stop is None:
+                                child.status = INVALID
+                            else:
+                                child_stop(INVALID)
                 terminate(new_status)
                 node.status = new_status
 
@@ -204,7 +218,8 @@ class TickEngine:
         children = list(node.children)
         n = len(children)
         ticks = [self._compile(c) for c in children]
-        stops = [self._stop_of(c) for c in children]
+        stops = [self._stop_or_none(c) for c in children]
+        finish = self._finish_or_none(node)
         memory = node.memory
         first = children[0] if children else None
 
@@ -214,7 +229,10 @@ class TickEngine:
                 node.current_child = first
                 for k in range(n):
                     if children[k].status is not INVALID:
-                        stops[k](INVALID)
+                        if stops[k] is None:
+                            children[k].status = INVALID
+                        else:
+                            stops[k](INVALID)
                 if initialise is not None:
                     initialise()
             elif memory and node.current_child is not None:
@@ -231,15 +249,23 @@ class TickEngine:
                     if not memory:  # kill the dangling runners after it
                         for j in range(k + 1, n):
                             if children[j].status is not INVALID:
-                                stops[j](INVALID)
-                    if status is not RUNNING:
-                        stop(status)
-                    else:
+                                if stops[j] is None:
+                                    children[j].status = INVALID
+                                else:
+                                    stops[j](INVALID)
+                    if status is RUNNING:
                         node.status = status
+                    elif finish is None and status is not INVALID:
+                        node.status = status
+                    else:  # FAILURE, or INVALID from an update that returned no status: it cascades
+                        stop(status)
                     return status
                 if k + 1 < n:
                     node.current_child = children[k + 1]
-            stop(SUCCESS)
+            if finish is None:
+                node.status = SUCCESS
+            else:
+                finish(SUCCESS)
             return SUCCESS
 
         return tick_sequence
@@ -249,7 +275,8 @@ class TickEngine:
         children = list(node.children)
         n = len(children)
         ticks = [self._compile(c) for c in children]
-        stops = [self._stop_of(c) for c in children]
+        stops = [self._stop_or_none(c) for c in children]
+        finish = self._finish_or_none(node)
         memory = node.memory
         first = children[0] if children else None
         last = children[-1] if children else None
@@ -267,7 +294,10 @@ class TickEngine:
                 index = children.index(node.current_child)
                 for j in range(index):  # clear the statuses before the remembered child
                     if children[j].status is not INVALID:
-                        stops[j](INVALID)
+                        if stops[j] is None:
+                            children[j].status = INVALID
+                        else:
+                            stops[j](INVALID)
             else:
                 index = 0
             previous = node.current_child
@@ -279,13 +309,19 @@ class TickEngine:
                     if previous is None or previous != child:  # it interrupted: invalidate the lower priorities
                         for j in range(k + 1, n):
                             if children[j].status is not INVALID:
-                                stops[j](INVALID)
-                    if status is SUCCESS:
-                        stop(status)
-                    else:
+                                if stops[j] is None:
+                                    children[j].status = INVALID
+                                else:
+                                    stops[j](INVALID)
+                    if status is RUNNING or finish is None:
                         node.status = status
+                    else:
+                        finish(status)
                     return status
-            stop(FAILURE)
+            if finish is None:
+                node.status = FAILURE
+            else:
+                finish(FAILURE)
             node.current_child = last
             return FAILURE
 

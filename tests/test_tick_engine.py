@@ -29,7 +29,7 @@ class Scripted(py_trees.behaviour.Behaviour):
     def initialise(self) -> None:
         self.log.append((self.name, "initialise"))
 
-    def update(self) -> Status:
+    def update(self) -> Status | None:
         status = self.script[self.count % len(self.script)]
         self.count += 1
         self.log.append((self.name, "update", status))
@@ -90,6 +90,8 @@ def random_tree(seed: int, log: list, depth: int = 0) -> py_trees.behaviour.Beha
         roll = rng.random()
         if depth >= 4 or roll < 0.35:
             script = [rng.choice((S, F, R, R)) for _ in range(rng.randint(1, 6))]
+            if rng.random() < 0.05:
+                script.append(None)  # not a status: py_trees reads it as INVALID
             return rng.choice((Scripted, Scripted, Scripted, Quiet, OwnStop))(name, script, log)
         if roll < 0.5:
             return rng.choice(DECORATORS)(name, build(depth + 1))
