@@ -375,10 +375,11 @@ def min_separation_m(xy: np.ndarray) -> float:
 
 
 def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
-    """Index pairs (i < j) of points closer than ``radius_m``, as an (M, 2) array sorted by (i, j).
+    """Index pairs (i < j) of points closer than ``radius_m``, as an (M, 2) array.
 
     Brute force for small fleets; scipy's k-d tree for large ones, so that a thousand robots cost about as
-    much as their neighbourhoods, not a million distances.
+    much as their neighbourhoods, not a million distances. The order of the pairs is the search's own (the
+    same for the same points); every user here treats them as a set.
     """
     n = len(xy)
     if n < 2:
@@ -403,7 +404,8 @@ def neighbours(a_xy: np.ndarray, b_xy: np.ndarray, radius_m: float) -> np.ndarra
 
     radius_m = max(float(radius_m), 1e-9)
     found = cKDTree(a_xy).sparse_distance_matrix(cKDTree(b_xy), _tree_radius(radius_m), output_type="ndarray")
-    return _exactly_within(np.column_stack([found["i"], found["j"]]), a_xy, b_xy, radius_m)
+    pairs = _exactly_within(np.column_stack([found["i"], found["j"]]), a_xy, b_xy, radius_m)
+    return pairs[np.argsort(pairs[:, 0] * len(b_xy) + pairs[:, 1])]
 
 
 def _tree_radius(radius_m: float) -> float:
@@ -412,10 +414,9 @@ def _tree_radius(radius_m: float) -> float:
 
 
 def _exactly_within(pairs: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray, radius_m: float) -> np.ndarray:
-    """The candidate ``pairs`` whose points are closer than ``radius_m`` by one fixed formula, sorted."""
+    """The candidate ``pairs`` whose points are closer than ``radius_m`` by one fixed formula."""
     pairs = pairs.reshape(-1, 2).astype(np.intp, copy=False)
     i, j = pairs[:, 0], pairs[:, 1]
     d = a_xy[i] - b_xy[j]
     keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < radius_m * radius_m
-    pairs = pairs[keep]
-    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    return pairs[keep]

@@ -129,7 +129,7 @@ def test_close_pairs_by_the_tree_match_brute_force():
     found = close_pairs(xy, 4.0)
     d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
     expected = [(i, j) for i in range(400) for j in range(i + 1, 400) if d[i, j] < 4.0]
-    assert found.tolist() == [list(p) for p in expected]  # sorted by (i, j)
+    assert sorted(map(tuple, found.tolist())) == expected and len(found) == len(expected)
     assert (0, 1) not in {tuple(p) for p in found.tolist()}
     assert min_separation_m(xy) == pytest.approx(d[np.triu_indices(400, 1)].min())
 
