@@ -25,6 +25,7 @@ from hrt import keys
 from hrt.messages import Awards, Bid, Command, ConflictGroup, Release, TeamAssignment, VictimReport
 from hrt.needs import Beliefs, NeedThresholds
 from hrt.operator import OperatorOrders, targets
+from hrt.tick_engine import TickEngine
 from hrt.world_port import WorldPort
 
 CLUSTER_RADIUS_M = 5.0  # victims this close to one another count as one spot for a round of a carrier
@@ -39,15 +40,19 @@ def _neighbour_counts(xy: np.ndarray, radius_m: float, near: np.ndarray) -> np.n
 
     With many points, only the ``NEIGHBOURHOOD_KEPT`` nearest to the robot (smallest ``near``) are counted;
     the others count 0 (they are too far to be its first pick anyway)."""
+    r2 = radius_m * radius_m
+    x, y = xy[:, 0], xy[:, 1]
     if len(xy) <= 400:
-        d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
-        return (d2 <= radius_m * radius_m).sum(axis=1) - 1
+        dx, dy = x[:, None] - x[None, :], y[:, None] - y[None, :]
+        return np.count_nonzero(dx * dx + dy * dy <= r2, axis=1) - 1
     counts = np.zeros(len(xy), dtype=int)
     some = np.argpartition(near, NEIGHBOURHOOD_KEPT)[:NEIGHBOURHOOD_KEPT]
-    lo, hi = xy[some].min(axis=0) - radius_m, xy[some].max(axis=0) + radius_m
-    around = xy[((xy >= lo) & (xy <= hi)).all(axis=1)]  # only points that can be within reach of those
-    d2 = ((xy[some][:, None, :] - around[None, :, :]) ** 2).sum(axis=2)
-    counts[some] = (d2 <= radius_m * radius_m).sum(axis=1) - 1
+    sx, sy = x[some], y[some]
+    # only points that can be within reach of those
+    around = (x >= sx.min() - radius_m) & (x <= sx.max() + radius_m) & (y >= sy.min() - radius_m) & (y <= sy.max() + radius_m)
+    ax, ay = x[around], y[around]
+    dx, dy = sx[:, None] - ax[None, :], sy[:, None] - ay[None, :]
+    counts[some] = np.count_nonzero(dx * dx + dy * dy <= r2, axis=1) - 1
     return counts
 
 
@@ -164,8 +169,11 @@ class RobotBrain:
             self.tick()
 
     def tick(self) -> py_trees.common.Status:
-        self.tree.tick_once()
-        return self.tree.status
+        """One tick of its needs tree, by :class:`hrt.tick_engine.TickEngine` (py_trees' decisions, leaner)."""
+        engine = self.__dict__.get("_tick_engine")
+        if engine is None or engine.root is not self.tree:  # built on first use, after setup; again if replaced
+            engine = self._tick_engine = TickEngine(self.tree)
+        return engine.tick()
 
     # -- inbox (called by the runner's router or the node loop) ---------------------------------------------
 

@@ -93,15 +93,19 @@ class KinematicFleet:
 
     # -- commands (through FleetBody) ----------------------------------------------------------------------
 
+    # The commands and accessors below run several times per robot per decision: they read single elements
+    # with .item() (a Python number) rather than indexing (a numpy scalar, several times slower to compare).
+
     def goto(self, i: int, x_m: float, y_m: float, speed_m_s: float) -> None:
-        if self.mode[i] in (STOPPED, FAULT, CHARGING):
+        if self.mode.item(i) in (STOPPED, FAULT, CHARGING):
             return
-        self.goal[i] = (x_m, y_m)
+        self.goal[i, 0] = x_m
+        self.goal[i, 1] = y_m
         self.speed[i] = max(0.0, speed_m_s)
         self.mode[i] = MOVING
 
     def hold(self, i: int) -> None:
-        if self.mode[i] in (STOPPED, FAULT, CHARGING):
+        if self.mode.item(i) in (STOPPED, FAULT, CHARGING):
             return
         self.goal[i] = self.xy[i]
         self.mode[i] = HOLDING
@@ -111,21 +115,21 @@ class KinematicFleet:
         self.mode[i] = STOPPED
 
     def release(self, i: int) -> None:
-        if self.mode[i] == STOPPED:
+        if self.mode.item(i) == STOPPED:
             self.mode[i] = HOLDING
 
     def busy(self, i: int, duration_s: float) -> None:
         """Stay in place for ``duration_s`` (handling a victim); the body reports HOLDING meanwhile."""
         self.hold(i)
-        self.busy_until_s[i] = max(self.busy_until_s[i], self.now_s + duration_s)
+        self.busy_until_s[i] = max(self.busy_until_s.item(i), self.now_s + duration_s)
 
     def is_busy(self, i: int) -> bool:
         """A busy period, an obstacle being tackled or a charge keeps robot ``i`` in place."""
-        return self.now_s < self.busy_until_s[i] or self.mode[i] == CHARGING
+        return self.now_s < self.busy_until_s.item(i) or self.mode.item(i) == CHARGING
 
     def charge(self, i: int, duration_s: float) -> None:
         """Charge in place for ``duration_s``, then full and HOLDING. A latched stop or a fault wins."""
-        if self.mode[i] in (STOPPED, FAULT):
+        if self.mode.item(i) in (STOPPED, FAULT):
             return
         self.goal[i] = self.xy[i]
         self.mode[i] = CHARGING
@@ -188,15 +192,23 @@ class KinematicFleet:
         around (its step turned by 45, 90 and 135 degrees either side) before it stops for this step.
         ``moving``: indices of the robots that propose a move.
         """
+        n = len(self)
         step = proposed[moving] - self.xy[moving]
-        max_step = float(np.sqrt((step * step).sum(axis=1).max(initial=0.0)))
+        step_m = np.zeros(n)
+        step_m[moving] = np.sqrt(step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1])
         # every pair that could meet during this step: within reach of each other, at least one moving
-        pairs = close_pairs(self.xy, self.safety_distance_m + 2.0 * max_step + 1e-9)
+        pairs = close_pairs(self.xy, self.safety_distance_m + 2.0 * float(step_m.max(initial=0.0)) + 1e-9)
         if len(pairs) == 0:
             return proposed
-        mover = np.zeros(len(self), dtype=bool)
-        mover[moving] = True
-        pairs = pairs[mover[pairs[:, 0]] | mover[pairs[:, 1]]]
+        a, b = pairs[:, 0], pairs[:, 1]
+        # Keep only the pairs that can come inside the safety distance with the steps they propose (which
+        # drops the pairs where neither moves): every try below moves a robot at most its proposed step
+        # (turned steps are as long), so a pair further apart than both steps and the safety distance can
+        # never be refused (a margin covers rounding). Most pairs of a crowd are parked neighbours.
+        apart = self.xy[a] - self.xy[b]
+        apart_m = np.sqrt(apart[:, 0] * apart[:, 0] + apart[:, 1] * apart[:, 1])
+        reach_m = step_m[a] + step_m[b]
+        pairs = pairs[(reach_m > 0) & (apart_m - reach_m < self.safety_distance_m + 1e-6)]
         if len(pairs) == 0:
             return proposed
         result = proposed.copy()
@@ -205,6 +217,9 @@ class KinematicFleet:
             return result
         wanted = proposed[refused] - self.xy[refused]
         still = refused
+        tried = np.zeros(n, dtype=bool)
+        tried[refused] = True
+        pairs = pairs[tried[pairs[:, 0]] | tried[pairs[:, 1]]]  # the tries below only look at these
         for angle in (np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4):
             if not still.size:
                 break
@@ -214,7 +229,9 @@ class KinematicFleet:
             trial = result.copy()
             trial[still] = self.xy[still] + turned
             back = self._refuse_unsafe(trial, pairs, only=still)
-            accepted = np.setdiff1d(still, back)
+            refused_again = np.zeros(n, dtype=bool)
+            refused_again[back] = True
+            accepted = still[~refused_again[still]]
             result[accepted] = trial[accepted]
             still = back
         self.blocked_moves += len(still)
@@ -228,42 +245,48 @@ class KinematicFleet:
         end points, means two robots can never pass through each other between two steps. ``pairs`` are the
         candidate pairs. With ``only``, only those robots may be reverted (the others' moves are accepted).
         """
-        d_safe = self.safety_distance_m
+        n, xy, energy = len(self), self.xy, self.energy
         a, b = pairs[:, 0], pairs[:, 1]
         if only is not None:  # pairs without a robot being tried were settled already
-            tried = np.zeros(len(self), dtype=bool)
+            tried = np.zeros(n, dtype=bool)
             tried[only] = True
             keep = tried[a] | tried[b]
             a, b = a[keep], b[keep]
-        d0 = self.xy[a] - self.xy[b]
-        now_ab = np.sqrt((d0 * d0).sum(axis=1))
-        reverted: list[np.ndarray] = []
-        for _ in range(len(self)):  # each pass reverts at least one robot, so this ends
-            dd = (result[a] - self.xy[a]) - (result[b] - self.xy[b])
-            dd2 = (dd * dd).sum(axis=1)
-            t = np.clip(-(d0 * dd).sum(axis=1) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
-            closest = d0 + dd * t[:, None]
-            closest_ab = np.sqrt((closest * closest).sum(axis=1))
-            worse = (closest_ab < np.minimum(now_ab, d_safe) - 1e-9) & (dd2 > 0)
+        d0 = xy[a] - xy[b]
+        # closer than they are now, and than the safety distance
+        limit = np.minimum(np.sqrt(d0[:, 0] * d0[:, 0] + d0[:, 1] * d0[:, 1]), self.safety_distance_m) - 1e-9
+        pa, pb, p0, plimit = a, b, d0, limit  # the pairs this pass looks at
+        reverted = np.zeros(n, dtype=bool)
+        for _ in range(n):  # each pass reverts at least one robot, so this ends
+            dd = (result[pa] - xy[pa]) - (result[pb] - xy[pb])
+            dx, dy = dd[:, 0], dd[:, 1]
+            dd2 = dx * dx + dy * dy
+            t = np.clip(-(p0[:, 0] * dx + p0[:, 1] * dy) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
+            cx, cy = p0[:, 0] + dx * t, p0[:, 1] + dy * t  # closest approach during the step
+            worse = (np.sqrt(cx * cx + cy * cy) < plimit) & (dd2 > 0)
             if not worse.any():
                 break
-            wa, wb = a[worse], b[worse]
-            a_first = (self.energy[wa] < self.energy[wb]) | ((self.energy[wa] == self.energy[wb]) & (wa < wb))
+            wa, wb = pa[worse], pb[worse]
+            a_first = (energy[wa] < energy[wb]) | ((energy[wa] == energy[wb]) & (wa < wb))
             loser = np.where(a_first, wb, wa)
             winner = np.where(a_first, wa, wb)
-            loser_moved = np.any(result[loser] != self.xy[loser], axis=1)
+            loser_moved = (result[loser, 0] != xy[loser, 0]) | (result[loser, 1] != xy[loser, 1])
             revert = np.where(loser_moved, loser, winner)
             if only is not None:
                 # a robot whose move is already accepted keeps it; the one still being tried gives way
-                keep = np.isin(revert, only)
+                keep = tried[revert]
                 other = np.where(revert == loser, winner, loser)
                 revert = np.where(keep, revert, other)
-            revert = np.unique(revert)
-            result[revert] = self.xy[revert]
-            reverted.append(revert)
-        if not reverted:
-            return np.empty(0, dtype=int)
-        return np.unique(np.concatenate(reverted))
+            just = np.zeros(n, dtype=bool)
+            just[revert] = True
+            revert = np.flatnonzero(just)
+            result[revert] = xy[revert]
+            reverted |= just
+            # Every pair found worse lost a move; a pair that was not worse and kept both moves is still not
+            # worse. So only the pairs of a robot just reverted need looking at again.
+            again = just[a] | just[b]
+            pa, pb, p0, plimit = a[again], b[again], d0[again], limit[again]
+        return np.flatnonzero(reverted)
 
     # -- views ---------------------------------------------------------------------------------------------
 
@@ -313,11 +336,11 @@ class FleetBody:
 
     @property
     def energy_fraction(self) -> float:
-        return float(self.fleet.energy[self.index])
+        return self.fleet.energy.item(self.index)
 
     @property
     def mode(self) -> BodyMode:
-        return MODES[self.fleet.mode[self.index]]
+        return MODES[self.fleet.mode.item(self.index)]
 
     def busy(self, duration_s: float) -> None:
         self.fleet.busy(self.index, duration_s)
@@ -358,8 +381,9 @@ def min_separation_m(xy: np.ndarray) -> float:
 def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
     """Index pairs (i < j) of points closer than ``radius_m``, as an (M, 2) array.
 
-    Brute force for small fleets; a uniform grid (cells of ``radius_m``) for large ones, so that a thousand
-    robots cost about as much as their neighbourhoods, not a million distances.
+    Brute force for small fleets; scipy's k-d tree for large ones, so that a thousand robots cost about as
+    much as their neighbourhoods, not a million distances. The order of the pairs is the search's own (the
+    same for the same points); every user here treats them as a set.
     """
     n = len(xy)
     if n < 2:
@@ -370,40 +394,33 @@ def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
         d2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
         keep = d2 < radius_m * radius_m
         return np.column_stack([i[keep], j[keep]])
-    pairs = neighbours(xy, xy, radius_m)
-    return pairs[pairs[:, 0] < pairs[:, 1]]
+    from scipy.spatial import cKDTree  # here, not at the top: importing it costs a small run 0.3 s
+
+    pairs = cKDTree(xy).query_pairs(_tree_radius(radius_m), output_type="ndarray")
+    return _exactly_within(pairs, xy, xy, radius_m)
 
 
 def neighbours(a_xy: np.ndarray, b_xy: np.ndarray, radius_m: float) -> np.ndarray:
-    """Pairs (i, j) with point ``a_xy[i]`` closer than ``radius_m`` to ``b_xy[j]``, by a uniform grid."""
+    """Pairs (i, j) with point ``a_xy[i]`` closer than ``radius_m`` to ``b_xy[j]``, sorted by (i, j)."""
     if len(a_xy) == 0 or len(b_xy) == 0:
         return np.empty((0, 2), dtype=int)
+    from scipy.spatial import cKDTree  # here, not at the top: importing it costs a small run 0.3 s
+
     radius_m = max(float(radius_m), 1e-9)
-    origin = np.minimum(a_xy.min(axis=0), b_xy.min(axis=0))
-    cell_a = np.floor((a_xy - origin) / radius_m).astype(np.int64)
-    cell_b = np.floor((b_xy - origin) / radius_m).astype(np.int64)
-    width = int(max(cell_a[:, 0].max(), cell_b[:, 0].max())) + 3
-    key_a = (cell_a[:, 1] + 1) * width + (cell_a[:, 0] + 1)
-    key_b = (cell_b[:, 1] + 1) * width + (cell_b[:, 0] + 1)
-    order = np.argsort(key_b, kind="stable")
-    sorted_key = key_b[order]
-    found_i, found_j = [], []
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            target = key_a + dy * width + dx
-            lo = np.searchsorted(sorted_key, target, side="left")
-            hi = np.searchsorted(sorted_key, target, side="right")
-            counts = hi - lo
-            total = int(counts.sum())
-            if total == 0:
-                continue
-            src = np.repeat(np.arange(len(a_xy)), counts)
-            offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-            found_i.append(src)
-            found_j.append(order[np.repeat(lo, counts) + offsets])
-    if not found_i:
-        return np.empty((0, 2), dtype=int)
-    i, j = np.concatenate(found_i), np.concatenate(found_j)
+    found = cKDTree(a_xy).sparse_distance_matrix(cKDTree(b_xy), _tree_radius(radius_m), output_type="ndarray")
+    pairs = _exactly_within(np.column_stack([found["i"], found["j"]]), a_xy, b_xy, radius_m)
+    return pairs[np.argsort(pairs[:, 0] * len(b_xy) + pairs[:, 1])]
+
+
+def _tree_radius(radius_m: float) -> float:
+    # the tree measures distances its own way: ask a little wider, then keep exactly what d2 < r^2 keeps
+    return float(radius_m) * (1.0 + 1e-9) + 1e-12
+
+
+def _exactly_within(pairs: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray, radius_m: float) -> np.ndarray:
+    """The candidate ``pairs`` whose points are closer than ``radius_m`` by one fixed formula."""
+    pairs = pairs.reshape(-1, 2).astype(np.intp, copy=False)
+    i, j = pairs[:, 0], pairs[:, 1]
     d = a_xy[i] - b_xy[j]
     keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < radius_m * radius_m
-    return np.column_stack([i[keep], j[keep]])
+    return pairs[keep]

@@ -1,0 +1,214 @@
+"""The fast paths of the experiment decide exactly as the reference ones, decision by decision.
+
+On every packaged scenario, two trials of one seed run side by side: in one every robot's needs tree is
+ticked by py_trees itself (``tick_once``), in the other by the lean engine the runner uses
+(:class:`hrt.tick_engine.TickEngine`). After every decision, every node of every robot's tree must have the
+same status and the same running child, and the fleets must be in the same state to the bit. Batteries start
+low and spread, so that recharging preempts tasks within the few simulated seconds a test can afford.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hrt.capabilities import RobotKind
+from hrt.kinematics import KinematicFleet
+from hrt.runner import Trial
+from hrt.scenario import load_scenario, packaged_names
+from hrt.world import Place, Rect, VictimStatus, World, WorldSpec
+
+DECISIONS = {"large": 12}  # a thousand robots ticked twice by py_trees: a few seconds of the suite
+
+
+def tree_states(trial: Trial) -> list[list[tuple]]:
+    out = []
+    for brain in trial.brains:
+        nodes = list(brain.tree.iterate())
+        where = {id(n): k for k, n in enumerate(nodes)}
+        out.append([(n.status, where.get(id(getattr(n, "current_child", None)))) for n in nodes])
+    return out
+
+
+def fleet_state(trial: Trial) -> list[bytes]:
+    f = trial.fleet
+    return [np.ascontiguousarray(a).tobytes() for a in (f.xy, f.goal, f.mode, f.energy, f.busy_until_s, f.speed)]
+
+
+def low_batteries(trial: Trial) -> None:
+    n = len(trial.fleet)
+    trial.fleet.energy[:] = 0.32 + 0.1 * (np.arange(n) % 7) / 7  # some fall below the 30 % threshold mid-task
+
+
+@pytest.mark.parametrize("name", packaged_names("scenarios"))
+def test_the_lean_tick_decides_as_py_trees_after_every_decision(name):
+    scenario = load_scenario(name)
+    reference, lean = Trial(scenario, seed=3), Trial(scenario, seed=3)
+    for brain in reference.brains:
+        brain.tick = brain.tree.tick_once  # py_trees' own tick
+    low_batteries(reference)
+    low_batteries(lean)
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    preempted = 0
+    for decision in range(DECISIONS.get(name, 120)):
+        running = [{k for k, (status, _) in enumerate(robot) if status.name == "RUNNING"}
+                   for robot in tree_states(reference)]
+        reference.decide()
+        lean.decide()
+        states = tree_states(reference)
+        assert tree_states(lean) == states, f"decision {decision}"
+        assert fleet_state(lean) == fleet_state(reference), f"decision {decision}"
+        preempted += sum(1 for robot, was in zip(states, running) for k in was if robot[k][0].name == "INVALID")
+        for _ in range(decide_every):
+            for trial in (reference, lean):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+    assert preempted > 0  # a running branch was cut off by a more urgent need at least once
+    assert lean.result() == reference.result()
+
+
+# -- the safety reflex: the fleet's pruned search against the plain algorithm --------------------------------
+
+
+def plain_safety_filter(fleet: KinematicFleet, proposed: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """The reflex as ``hrt.kinematics`` documents it, without its shortcuts: every pair of robots, every pass
+    over all of them (the oracle the fleet's faster search must agree with)."""
+    n = len(fleet)
+    i, j = np.triu_indices(n, k=1)
+    mover = np.zeros(n, dtype=bool)
+    mover[moving] = True
+    pairs = np.column_stack([i, j])[mover[i] | mover[j]]
+    result = proposed.copy()
+    refused = plain_refuse(fleet, result, pairs)
+    if not refused.size:
+        return result
+    wanted = proposed[refused] - fleet.xy[refused]
+    still = refused
+    for angle in (np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4):
+        if not still.size:
+            break
+        c, s = np.cos(angle), np.sin(angle)
+        turn = wanted[np.searchsorted(refused, still)]
+        trial = result.copy()
+        trial[still] = fleet.xy[still] + np.column_stack([c * turn[:, 0] - s * turn[:, 1], s * turn[:, 0] + c * turn[:, 1]])
+        back = plain_refuse(fleet, trial, pairs, only=still)
+        accepted = np.setdiff1d(still, back)
+        result[accepted] = trial[accepted]
+        still = back
+    fleet.blocked_moves += len(still)
+    return result
+
+
+def plain_refuse(fleet: KinematicFleet, result: np.ndarray, pairs: np.ndarray, only: np.ndarray | None = None):
+    xy, energy = fleet.xy, fleet.energy
+    a, b = pairs[:, 0], pairs[:, 1]
+    if only is not None:
+        keep = np.isin(a, only) | np.isin(b, only)
+        a, b = a[keep], b[keep]
+    d0 = xy[a] - xy[b]
+    now_ab = np.sqrt((d0 * d0).sum(axis=1))
+    reverted = []
+    while True:
+        dd = (result[a] - xy[a]) - (result[b] - xy[b])
+        dd2 = (dd * dd).sum(axis=1)
+        t = np.clip(-(d0 * dd).sum(axis=1) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
+        closest = d0 + dd * t[:, None]
+        worse = (np.sqrt((closest * closest).sum(axis=1)) < np.minimum(now_ab, fleet.safety_distance_m) - 1e-9) & (dd2 > 0)
+        if not worse.any():
+            break
+        wa, wb = a[worse], b[worse]
+        a_first = (energy[wa] < energy[wb]) | ((energy[wa] == energy[wb]) & (wa < wb))
+        loser, winner = np.where(a_first, wb, wa), np.where(a_first, wa, wb)
+        revert = np.where(np.any(result[loser] != xy[loser], axis=1), loser, winner)
+        if only is not None:
+            revert = np.where(np.isin(revert, only), revert, np.where(revert == loser, winner, loser))
+        revert = np.unique(revert)
+        result[revert] = xy[revert]
+        reverted.append(revert)
+    return np.unique(np.concatenate(reverted)) if reverted else np.empty(0, dtype=int)
+
+
+def crowd(n: int, seed: int) -> KinematicFleet:
+    """``n`` robots on berths 2 m apart (safety distance 1.5 m), some of them fast, all crossing the crowd."""
+    rng = np.random.default_rng(seed)
+    side = int(np.ceil(np.sqrt(n)))
+    xy = np.array([(2.0 * (k % side), 2.0 * (k // side)) for k in range(n)])
+    fleet = KinematicFleet([f"r{k}" for k in range(n)], [RobotKind.CARRIER] * n, xy,
+                           energy_per_m=np.full(n, 0.0045), safety_distance_m=1.5, rng=rng)
+    fleet.energy[:] = rng.choice([0.5, 0.7, 0.9], n)  # ties in the right of way, broken by index
+    centre = xy.mean(axis=0)
+    for k in rng.choice(n, max(2, n * 2 // 3), replace=False):
+        goal = 2 * centre - xy[k] + rng.uniform(-1.0, 1.0, 2)  # through the middle of the crowd
+        fleet.goto(int(k), goal[0], goal[1], rng.choice([1.0, 2.0, 5.0]))
+    return fleet
+
+
+@pytest.mark.parametrize("n, seed", [(6, 0), (12, 1), (40, 2), (150, 3)])
+def test_the_safety_reflex_refuses_and_steers_exactly_as_the_plain_algorithm(n, seed):
+    fast, plain = crowd(n, seed), crowd(n, seed)
+    plain._safety_filter = lambda proposed, moving: plain_safety_filter(plain, proposed, moving)
+    for step in range(40):
+        fast.step(0.25)
+        plain.step(0.25)
+        assert fast.xy.tobytes() == plain.xy.tobytes(), f"step {step}"
+        assert fast.blocked_moves == plain.blocked_moves
+    assert plain.blocked_moves > 0  # the crowd did make the reflex refuse and steer
+
+
+# -- sensing: the world's batched search against the plain one, robot by robot ------------------------------
+
+
+def plain_sense(world: World, xy: np.ndarray, ranges: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    waiting = world.status == VictimStatus.WAITING
+    out = []
+    for k in range(len(xy)):
+        d = world.victims_xy - xy[k]
+        inside = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= ranges[k] ** 2
+        world.discovered[inside & waiting] = True
+        out.append((np.flatnonzero(inside & waiting), np.flatnonzero(inside & ~waiting)))
+    return out
+
+
+@pytest.mark.parametrize("robots, victims", [(3, 130), (40, 2000), (300, 2000)])  # the dense path, then the tree
+def test_sensing_finds_what_each_robot_alone_would_find(robots, victims):
+    rng = np.random.default_rng(robots)
+    spec = WorldSpec(area=Rect(-200, 200, -250, 250), shelter=Place(0.0, 0.0, radius_m=10.0),
+                     charger=Place(0.0, -100.0, radius_m=10.0), rescue_area=Rect(-150, 150, 40, 200),
+                     victims=victims, victim_clusters=max(1, victims // 50), cluster_spread_m=5.0)
+    fast, plain = World.generate(spec, np.random.default_rng(0)), World.generate(spec, np.random.default_rng(0))
+    for world in (fast, plain):
+        world.status[::3] = VictimStatus.CARRIED  # some are gone: a robot that sees their place forgets them
+    xy = fast.victims_xy[rng.choice(victims, robots)] + rng.normal(0.0, 1.0, (robots, 2))  # among victims
+    ranges = rng.choice([1.5, 2.0, 20.0], robots)
+    ranges[0] = 500.0  # one sees everything
+    got, expected = fast.sense(xy, ranges), plain_sense(plain, xy, ranges)
+    assert len(got) == robots
+    for (w, g), (ew, eg) in zip(got, expected):
+        assert w.tolist() == ew.tolist() and g.tolist() == eg.tolist()
+        assert w.dtype == ew.dtype and g.dtype == eg.dtype
+    assert (fast.discovered == plain.discovered).all()
+    assert sum(len(w) for w, _ in got[1:]) > 0 and sum(len(g) for _, g in got[1:]) > 0
+
+
+# -- a carrier's count of victims around each candidate, against counting one by one ----------------------
+
+
+@pytest.mark.parametrize("points", [1, 30, 400, 401, 2000])  # all counted, then only the nearest few
+def test_neighbour_counts_are_the_counts_one_by_one(points):
+    from hrt.brain import NEIGHBOURHOOD_KEPT, _neighbour_counts
+
+    rng = np.random.default_rng(points)
+    sites = rng.uniform(0, 300, (40, 2))
+    xy = sites[rng.integers(0, 40, points)] + rng.normal(0.0, 5.0, (points, 2))
+    xy[-1] = xy[0] + (3.0, 4.0)  # 5 m apart, on the boundary (up to rounding)
+    near = np.hypot(*(xy - (150.0, 0.0)).T)
+    counted = (np.arange(points) if points <= 400
+               else np.argpartition(near, NEIGHBOURHOOD_KEPT)[:NEIGHBOURHOOD_KEPT])
+    expected = np.zeros(points, dtype=int)
+    for i in counted:
+        d = xy - xy[i]
+        expected[i] = sum(1 for j in range(points) if j != i and d[j, 0] * d[j, 0] + d[j, 1] * d[j, 1] <= 25.0)
+    got = _neighbour_counts(xy, 5.0, near)
+    assert got.tolist() == expected.tolist()
+    assert points == 1 or expected.sum() > 0
