@@ -66,6 +66,7 @@ class MissionLauncher:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     uav_model: str = "jsbsim"
     lockstep: bool = False
+    external_router: bool = False  # ``listen`` is an ordinary router's endpoint: connect to it, start none
     credentials: object = None  # comms.zenoh_auth.MissionCredentials: secure the router (only operators command)
     operator: str = "operator"
     children: list[Child] = field(default_factory=list)
@@ -97,7 +98,11 @@ class MissionLauncher:
 
         self.out.mkdir(parents=True, exist_ok=True)
         try:
-            if self.credentials is None:
+            if self.external_router:
+                from comms.zenoh_config import client_config
+
+                self.session = open_session(client_config([self.listen]))
+            elif self.credentials is None:
                 self.router = self.session = open_session(embedded_router_config([self.listen]))
             else:
                 self._start_secured_router()

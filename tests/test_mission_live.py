@@ -345,3 +345,28 @@ def test_a_launcher_killed_outright_leaves_no_process_behind(tmp_path):
         wait_for(lambda: all(gone(p) for p in children), "every process of the mission to end", timeout_s=30)
     finally:
         kill_all(mission)
+
+
+def test_a_mission_on_an_ordinary_router_and_a_robot_id_used_twice(tmp_path):
+    mission = f"ext{os.getpid()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    router = start([sys.executable, "-m", "comms.router", "--listen", endpoint], tmp_path / "router.out")
+    try:
+        wait_for(lambda: "ready" in (tmp_path / "router.out").read_text(), "the router")
+        launcher = start(hrt("mission", "--scenario", "3C3O-C", "--uav-model", "kinematic", "--speed", "20",
+                             "--duration", "60", "--headless", "--connect", endpoint, "--out", str(tmp_path / "m"),
+                             "--mission", mission), tmp_path / "mission.out")
+        wait_for(lambda: (tmp_path / "m" / "mission.log").exists()
+                 and "mission_start" in (tmp_path / "m" / "mission.log").read_text(), "the mission to start")
+        twice = subprocess.run(hrt("robot", "--id", "c001", "--connect", endpoint, "--mission", mission,
+                                   "--scenario", "3C3O-C"), capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert twice.returncode == 2
+        assert f"robot id 'c001' is already in use in mission '{mission}'" in twice.stderr
+        assert len(twice.stderr.strip().splitlines()) == 1
+        assert launcher.wait(timeout=120) == 0, (tmp_path / "mission.out").read_text()
+    finally:
+        router.terminate()
+        router.wait(timeout=10)
+        kill_all(mission)
+    results = read_json(tmp_path / "m" / "results.json")
+    assert results["rescued"] > 0 and results["nodes_lost"] == []

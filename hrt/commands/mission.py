@@ -62,6 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/mission"), help="where the report, log and map go")
     parser.add_argument("--listen", type=endpoint, default=DEFAULT_LISTEN, metavar="EP",
                         help=f"the embedded router's endpoint (default {DEFAULT_LISTEN})")
+    parser.add_argument("--connect", type=endpoint, default=None, metavar="EP",
+                        help="use the Zenoh router at EP instead of starting one (nodes on several machines; "
+                             "that router's own access rules apply)")
     parser.add_argument("--mission", type=mission, default="default", help="mission name: keys live under hrt/NAME/")
     parser.add_argument("--lockstep", action="store_true",
                         help="time driven step by step by the world service (observers kinematic): the result is "
@@ -96,7 +99,10 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_duration(args.duration)
     if args.out.exists() and not args.out.is_dir():
         raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
-    check_port_free(args.listen)
+    if args.connect is None:
+        check_port_free(args.listen)
+    else:
+        args.open = True  # the router is someone else's: its users and rules are its own
     roster = scenario.roster()
     origin = (DEFAULT_LAT_DEG, DEFAULT_LON_DEG, DEFAULT_ALT_M)
     frame = LocalFrame(GeoPoint(*origin))
@@ -120,7 +126,8 @@ def run(args: argparse.Namespace) -> int:
     if log_path.exists():
         log_path.unlink()  # a new mission, a new log (resume a killed world with `hrt world --resume`)
     launcher = MissionLauncher(mission=args.mission, scenario=args.scenario, seed=args.seed, speed=args.speed,
-                               duration_s=scenario.simulation.duration_s, listen=args.listen, out=args.out,
+                               duration_s=scenario.simulation.duration_s, listen=args.connect or args.listen,
+                               out=args.out, external_router=args.connect is not None,
                                drones=drones, robot_ids=[r for r, _ in roster], origin=origin,
                                uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim",
                                lockstep=args.lockstep, credentials=credentials, operator=args.operator)
@@ -128,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
     real = WallClock(1.0)
     err = sys.stderr
     print(f"hrt mission: {scenario.name} ({len(roster)} robots), {args.speed:g}x, "
-          f"{scenario.simulation.duration_s:g} s of mission time; router on {args.listen}, mission {args.mission!r}",
+          f"{scenario.simulation.duration_s:g} s of mission time; router "
+          f"{'at ' + args.connect if args.connect else 'on ' + args.listen}, mission {args.mission!r}",
           file=err, flush=True)
     if credentials is not None:
         print(f"  secured: only operators may command (credentials {credentials.path}; operators: "
