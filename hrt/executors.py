@@ -28,7 +28,11 @@ def default_workers() -> int:
 
 
 class LocalPool:
-    """A pool of worker processes on this machine (forked where the platform can); one worker runs inline."""
+    """A pool of worker processes on this machine; one worker runs inline.
+
+    Workers are started by a fork server where the platform has one: forking the caller itself is unsafe once it
+    runs threads of its own (a Zenoh session's runtime, say, as in a live mission's process or the tests), since
+    a lock another thread held at the fork stays held in the child forever."""
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = default_workers() if workers is None else max(1, workers)
@@ -39,7 +43,7 @@ class LocalPool:
                 yield fn(job)
             return
         methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         with context.Pool(min(self.workers, count)) as pool:
             yield from pool.imap_unordered(fn, jobs)
 

@@ -28,6 +28,13 @@ from hrt.scenario import Scenario
 from hrt.world import World
 from hrt.world_port import InProcessWorld
 
+def new_bus() -> InMemoryBus:
+    """The bus of a trial made without one: Python objects in one process, for speed. The tests replace it by
+    one that encodes every payload through its wire envelope (tests/conftest.py), so nothing that could not
+    cross a real bus crosses this one unnoticed."""
+    return InMemoryBus()
+
+
 class Trial:
     def __init__(self, scenario: Scenario, seed: int, trial: int = 0, bus: InMemoryBus | None = None,
                  brain_factory=None) -> None:
@@ -40,7 +47,7 @@ class Trial:
         self.world = World.generate(scenario.world, np.random.default_rng(world_seed))
         self.world_port = InProcessWorld(self.world)
         self.clock = LockstepClock()
-        self.bus = InMemoryBus() if bus is None else bus
+        self.bus = new_bus() if bus is None else bus
         sim = scenario.simulation
         self.thresholds = NeedThresholds(safety_distance_m=sim.safety_distance_m)
 

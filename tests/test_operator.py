@@ -145,7 +145,6 @@ def test_goto_travels_then_holds_and_reports_done_on_arrival():
 @pytest.mark.parametrize("fields, reason", [
     ({"x_m": 500.0, "y_m": 0.0}, "goto target (500, 0) is outside the mission area x -100..100, y -100..100"),
     ({"x_m": 1.0}, "goto needs x_m and y_m"),
-    ({"x_m": float("nan"), "y_m": 0.0}, "goto target (nan, 0.0) is not finite"),
 ])
 def test_a_bad_goto_is_rejected_and_changes_nothing(fields, reason):
     trial = on_its_way()
@@ -255,3 +254,16 @@ def test_a_scripted_command_for_an_unknown_robot_is_refused():
         parse_scenario(bad, "scripted")
     with pytest.raises(UserInputError, match="at_s"):
         parse_scenario(SCRIPTED.replace("at_s = 40.0", "at_s = -1.0"), "scripted")
+
+
+def test_a_goto_to_nan_is_rejected_on_the_wire_and_in_the_robot():
+    # JSON has no NaN: it crosses the wire as null, so the robot sees a goto without a coordinate
+    trial = on_its_way()
+    goal = trial.fleet.goal[0].copy()
+    cid = send(trial, "goto", x_m=float("nan"), y_m=0.0)
+    trial.decide()
+    assert acks_of(trial, cid) == [("c000", "rejected", "goto needs x_m and y_m")]
+    assert np.array_equal(trial.fleet.goal[0], goal)
+    brain = trial.brains[0]  # handed one directly (in process, no wire), it refuses it by name
+    assert not brain.on_command(Command(command_id="n", verb="goto", target="c000", x_m=float("nan"), y_m=0.0))
+    assert brain.orders.outbox[-1].reason == "goto target (nan, 0.0) is not finite"

@@ -82,7 +82,7 @@ def test_a_collision_conflict_preempts_moving_and_the_task_resumes_after_giving_
     trial.decide()
     advance(trial, 2.0)
     trial.decide()
-    me = tuple(trial.fleet.xy[0])
+    me = tuple(float(v) for v in trial.fleet.xy[0])
     other = ConflictGroup(members=("a-first", brain.beliefs.robot_id), energy=(0.5, float(trial.fleet.energy[0])),
                           xy=((me[0], me[1] + 3.0), me), heading=((0.0, -1.0), (0.0, 1.0)))
     rows = []
@@ -110,7 +110,7 @@ def test_the_robot_with_less_energy_does_not_give_way():
     trial.decide()
     advance(trial, 0.5)
     trial.decide()
-    me = tuple(trial.fleet.xy[0])
+    me = tuple(float(v) for v in trial.fleet.xy[0])
     group = ConflictGroup(members=("zz", brain.beliefs.robot_id), energy=(1.0, 0.9),
                           xy=((me[0], me[1] + 3.0), me), heading=((0.0, -1.0), (0.0, 1.0)))
     trial.fleet.energy[0] = 0.9
