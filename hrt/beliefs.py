@@ -55,6 +55,7 @@ class RobotBeliefs:
     # counters for the metrics
     rounds: int = 0
     yields: int = 0
+    person_yields: int = 0  # ticks it held because a person was in its way
 
     @property
     def task_kind(self) -> str:

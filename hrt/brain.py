@@ -7,6 +7,13 @@ rules that confirm pick-ups, supplies, drop-offs and charging) and the team's bu
 only what its sensors saw and its teammates reported (ids, positions, whether each needs a resource). Its
 owner (the lockstep runner, or a robot node) feeds its inbox (sensing, teammates' reports, awards,
 conflicts), hands it the team assignment, and ticks its tree at the decision rate.
+
+People: when the scenario has any, the owner also tells it where they are (``inbox.people``) and the rule it
+owes them (:class:`hrt.humans.HumanSafetyRule`, given by :meth:`RobotBrain.keep_people_safe`): every command to
+the body is capped at the rule's speed while a person is near, and a robot about to come closer than the rule's
+clearance to a person holds instead (a reflex on every body command, re-checked every tick, whatever branch of
+the tree gave the command: the Safety need towards people, like the fleet's own collision reflex). A task for a person from the
+needs arbiter (:class:`hrt.messages.TaskOrder`) arrives through :meth:`RobotBrain.on_task`.
 """
 
 from __future__ import annotations
@@ -22,7 +29,8 @@ from hrt.body import Body, BodyMode
 from hrt.bus import Bus
 from hrt.clock import Clock
 from hrt import keys
-from hrt.messages import Awards, Bid, Command, ConflictGroup, Release, TeamAssignment, VictimReport
+from hrt.messages import (Awards, Bid, Command, ConflictGroup, Release, RequestStatus, TaskOrder, TeamAssignment,
+                          VictimReport)
 from hrt.needs import Beliefs, NeedThresholds
 from hrt.operator import OperatorOrders, targets
 from hrt.world_port import WorldPort
@@ -97,6 +105,7 @@ class Inbox:
     seen_all: SeenAll | None = None
     reports: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)  # (ids, xy, needs)
     conflict: ConflictGroup | None = None
+    people: tuple[tuple[str, ...], np.ndarray] | None = None  # (ids, (H, 2) positions) of the people, when told
 
 
 class RobotBrain:
@@ -149,6 +158,19 @@ class RobotBrain:
         beliefs.needs_supply = np.zeros(n, dtype=bool)
         beliefs.resources_left = beliefs.resources_max
         self.on_assignment(assignment)
+        # people: where they are (as last told), the rule owed them, the cap it puts on the speed now
+        self.people_ids: tuple[str, ...] = ()
+        self.people_xy = np.empty((0, 2))
+        self.safety_rule = None  # hrt.humans.HumanSafetyRule, when the mission has people
+        self.walker_speed_m_s = 0.0
+        self.look_ahead_s = 0.0
+        self.speed_cap = math.inf
+        self.nearest_person_m = math.inf
+        self.people_port = None  # the people's side of the world (hand-overs), when the mission has people
+        self._body_goal = self.goal_xy  # what the body was last sent to (the goal, or a way around a person)
+        self.hazards: tuple = ()  # the map's hazards (hrt.world.Hazard), when the mission has people
+        self.task: TaskOrder | None = None  # a task for a person from the needs arbiter
+        self.task_status: list[tuple[str, RequestStatus]] = []  # (key, status) to publish
         # the way from its shelter berth to its charging berth, in energy
         self._berth_to_charger_m = float(np.hypot(*(beliefs.berth_xy - beliefs.charger_xy)))
         for node in tree.iterate():
@@ -175,6 +197,35 @@ class RobotBrain:
         self.team_size = len(mates)
         self.search_strip = (me.strip_index, me.strip_count)
         self.teammate_sees_whole_area = any(m.sees_whole_area for m in mates)
+
+    def keep_people_safe(self, rule, walker_speed_m_s: float, look_ahead_s: float, people_port=None,
+                         hazards: tuple = ()) -> None:
+        """Owe people ``rule`` (:class:`hrt.humans.HumanSafetyRule`); ``look_ahead_s`` is the time to its next
+        decision, ``walker_speed_m_s`` the fastest a person walks; ``hazards`` the map's (an escort keeps out)."""
+        self.safety_rule = rule
+        self.hazards = tuple(hazards)
+        self.walker_speed_m_s = float(walker_speed_m_s)
+        self.look_ahead_s = float(look_ahead_s)
+        self.people_port = people_port
+
+    def on_task(self, order: TaskOrder) -> None:
+        """A task from the needs arbiter; kind ``none`` withdraws the order it names."""
+        if order.robot_id != self.beliefs.robot_id:
+            return
+        if order.kind == "none":
+            if self.task is not None and self.task.order_id == order.order_id:
+                self.task = None
+            return
+        self.task = order
+
+    def report_task(self, status: str, reason: str = "") -> None:
+        """Tell the person (and the arbiter) what became of its task: ``served`` or ``failed``."""
+        task = self.task
+        if task is None:
+            return
+        self.task_status.append((keys.human_reply(task.human_id), RequestStatus(
+            request_id=task.order_id, human_id=task.human_id, status=status, reason=reason,  # type: ignore[arg-type]
+            robots=(self.beliefs.robot_id,), stamp_s=self.clock.now_s())))
 
     def on_command(self, command: Command) -> bool:
         """An operator command: accepted or rejected at once (acks in ``orders.outbox``); the ones that act on
@@ -271,11 +322,72 @@ class RobotBrain:
         b.conflict = inbox.conflict
         if b.conflict is None or not b.must_give_way():
             b.yield_ticks = 0
+        if inbox.people is not None:
+            self.people_ids, self.people_xy = inbox.people
+        if self.safety_rule is not None:
+            self._keep_people_safe()
         self.inbox = Inbox()
         if b.new_sightings and self.team_size > 1:
             self.report(b.new_sightings)
         self._update_sees_whole_area()
         self._plan_candidates()
+
+    def _keep_people_safe(self) -> None:
+        """The speed rule near people (:class:`hrt.humans.HumanSafetyRule`): cap the body's speed when a person
+        could be within the caution distance before the next decision, and lift the cap when none can."""
+        if len(self.people_xy):
+            d = np.hypot(self.people_xy[:, 0] - self.body.xy[0], self.people_xy[:, 1] - self.body.xy[1])
+            self.nearest_person_m = float(d.min())
+        else:
+            self.nearest_person_m = math.inf
+        cap = self.safety_rule.speed_cap(self.nearest_person_m, self.beliefs.speed_m_s, self.walker_speed_m_s,
+                                         self.look_ahead_s)
+        if cap != self.speed_cap:
+            self.speed_cap = cap
+            if self.body.mode == BodyMode.MOVING:
+                self.body.goto(float(self._body_goal[0]), float(self._body_goal[1]), self._speed())
+        if self.body.mode == BodyMode.MOVING and self._person_blocks(self._body_goal):
+            self._give_way_to_person(self.goal_xy)
+
+    def _give_way_to_person(self, goal: np.ndarray) -> None:
+        """A person is in the way to ``goal``: step around them (the way turned 45, 90 or 135 degrees either side,
+        for one decision period), or hold if every way is blocked. Its goal stays, so it carries on after."""
+        self.beliefs.person_yields += 1
+        here = self.body.xy
+        heading = goal - here
+        dist = float(np.hypot(*heading))
+        if dist > 1e-9:
+            step = max(self.safety_rule.clearance_m, self._speed() * max(self.look_ahead_s, 1e-3))
+            unit = heading / dist
+            for angle in (np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4):
+                c, s_ = math.cos(angle), math.sin(angle)
+                detour = here + step * np.array([c * unit[0] - s_ * unit[1], s_ * unit[0] + c * unit[1]])
+                if not self._person_blocks(detour):
+                    self._body_goal = detour
+                    self.body.goto(float(detour[0]), float(detour[1]), self._speed())
+                    return
+        self._body_goal = here.copy()
+        self.body.hold()
+
+    def _speed(self) -> float:
+        return min(self.beliefs.speed_m_s, self.speed_cap)
+
+    def _person_blocks(self, target: np.ndarray) -> bool:
+        """Heading for ``target`` would bring the robot closer than the rule's clearance to a person (and closer
+        than it is) before its next decision: the reflex holds it instead."""
+        if self.safety_rule is None or not len(self.people_xy):
+            return False
+        here = self.body.xy
+        heading = np.asarray(target, dtype=float) - here
+        dist = float(np.hypot(*heading))
+        if dist <= 1e-9:
+            return False
+        ahead = heading / dist * min(dist, self._speed() * max(self.look_ahead_s, 1e-3))
+        rel = self.people_xy - here
+        t = np.clip((rel @ ahead) / float(ahead @ ahead), 0.0, 1.0)
+        closest = np.hypot(*(rel - t[:, None] * ahead[None, :]).T)
+        now = np.hypot(rel[:, 0], rel[:, 1])
+        return bool(((closest < self.safety_rule.clearance_m) & (closest < now - 1e-9)).any())
 
     def report(self, victims: list[int]) -> None:
         """Tell the team what it knows of these victims (where they are, whether they need a resource)."""
@@ -382,10 +494,15 @@ class RobotBrain:
         """Send the body to ``xy``; ``owner`` is the behaviour that gave the command."""
         self.goal_xy = np.array(xy, dtype=float)
         self.goal_owner = owner
-        self.body.goto(float(xy[0]), float(xy[1]), self.beliefs.speed_m_s)
+        self._body_goal = self.goal_xy
+        if self.safety_rule is not None and self._person_blocks(self.goal_xy):
+            self._give_way_to_person(self.goal_xy)
+            return
+        self.body.goto(float(xy[0]), float(xy[1]), self._speed())
 
     def hold(self, owner: object = None) -> None:
         self.goal_xy = self.body.xy.copy()
+        self._body_goal = self.goal_xy
         self.goal_owner = owner
         self.body.hold()
 
@@ -494,6 +611,35 @@ class RobotBrain:
         b = self.beliefs
         if not b.known_shared:  # a shared snapshot is the world's; the next one will not list it
             b.known[victim] = False
+
+    def pick_up_for_task(self, victim: int) -> bool:
+        """Pick up a victim a person asked to be carried (the world decides), outside the team's market."""
+        b = self.beliefs
+        result = self.world.pick_up(b.robot_id, self.body.xy, victim, len(b.load), b.capacity)
+        if result.ok:
+            b.load.append(victim)
+            self._forget(victim)
+            self.body.busy(self.constants.pick_up_time_s)
+        return result.ok
+
+    def hand_over(self, human_id: str, units: int) -> tuple[bool, str]:
+        """Hand ``units`` of resource to a person within reach (the people's side of the world decides)."""
+        b = self.beliefs
+        if b.resources_left < units:
+            return False, f"only {b.resources_left} unit(s) left"
+        if self.people_port is None:
+            return False, "no person to hand over to"
+        ok, reason = self.people_port.hand_over(self.body.xy, human_id, units)
+        if ok:
+            b.resources_left -= units
+            self.body.busy(self.constants.supply_time_s)
+        return ok, reason
+
+    def person_xy(self, human_id: str) -> np.ndarray | None:
+        for k, pid in enumerate(self.people_ids):
+            if pid == human_id:
+                return self.people_xy[k]
+        return None
 
     def drop_off(self) -> int:
         b = self.beliefs

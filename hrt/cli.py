@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "tree": "hrt.commands.tree",
     "uav": "vehicles.uav.command",
     "mission": "hrt.commands.mission",
+    "run-mission": "hrt.commands.run_mission",
     "console": "human_interface.command",
     "world": "hrt.commands.world",
     "robot": "hrt.commands.robot",

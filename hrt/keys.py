@@ -11,12 +11,17 @@ key                             what                                        who 
 ``robot/<id>/tree``             behaviour tree snapshot                     each robot, on change
 ``robot/<target>/cmd``          operator command (target: id, kind, all)    console or any tool
 ``robot/<id>/ack``              accepted / rejected / done                  each robot
+``robot/<id>/task``             a task for a person (or withdrawn)          the needs arbiter
 ``team/<team>/victims/<id>``    victims a robot newly sensed                robots
 ``team/<team>/bid``             task bids                                   robots
 ``team/<team>/awards``          auction results                             the team's market
 ``team/<team>/release``         tasks given back or done                    robots
 ``team/conflicts``              collision conflict groups                   the world's monitor
 ``team/assignment``             who is in which team                        the team former / arbiter
+``team/arbiter``                why the arbiter formed each team            the needs arbiter
+``human/<id>/state``            a person's position, needs, activity        the person (or its model)
+``human/<id>/request``          a person asks the robots for help           the person, the console
+``human/<id>/reply``            refused / assigned / served                 the arbiter, the robots
 ``world/constants``             mission constants (query)                   world service
 ``world/sense``                 what a robot's sensors see (query)          world service
 ``world/rule``                  pick up, supply, drop off, ... (query)      world service
@@ -65,10 +70,15 @@ def robot_ack(robot_id: str) -> str:
     return f"robot/{robot_id}/ack"
 
 
+def robot_task(robot_id: str) -> str:
+    return f"robot/{robot_id}/task"
+
+
 ALL_STATES = "robot/*/state"
 ALL_TREES = "robot/*/tree"
 ALL_ACKS = "robot/*/ack"
 ALL_COMMANDS = "robot/*/cmd"
+ALL_TASKS = "robot/*/task"
 
 # -- teams -------------------------------------------------------------------------------------------------
 
@@ -93,6 +103,26 @@ ALL_VICTIM_REPORTS = "team/*/victims/*"
 ALL_AWARDS = "team/*/awards"
 CONFLICTS = "team/conflicts"
 ASSIGNMENT = "team/assignment"
+ARBITER = "team/arbiter"
+
+# -- people ------------------------------------------------------------------------------------------------
+
+
+def human_state(human_id: str) -> str:
+    return f"human/{human_id}/state"
+
+
+def human_request(human_id: str) -> str:
+    return f"human/{human_id}/request"
+
+
+def human_reply(human_id: str) -> str:
+    return f"human/{human_id}/reply"
+
+
+ALL_HUMAN_STATES = "human/*/state"
+ALL_HUMAN_REQUESTS = "human/*/request"
+ALL_HUMAN_REPLIES = "human/*/reply"
 
 # -- the world service -------------------------------------------------------------------------------------
 

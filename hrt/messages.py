@@ -321,11 +321,118 @@ class TreeSnapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     drawing: str  # py_trees' unicode drawing with statuses
 
 
+# -- humans in the team (human/**) and the needs arbiter ----------------------------------------------------
+
+RequestKind = Literal["supplies", "carry", "scout", "escort"]
+REQUEST_KINDS: tuple[str, ...] = ("supplies", "carry", "scout", "escort")
+
+
+class HumanRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A person asks the robots for help (``human/<id>/request``): bring supplies to me, carry this victim,
+    scout zone Z, escort me. The needs arbiter answers on ``human/<id>/reply`` (:class:`RequestStatus`)."""
+
+    SCHEMA: ClassVar[str] = "hrt.human_request/1"
+    request_id: str
+    human_id: str
+    kind: RequestKind
+    victim: int | None = None  # carry: the victim's id (None: the waiting victim nearest to the person)
+    zone: str = ""  # scout: a zone the scenario names
+    units: int = 1  # supplies: how many units of resource
+    duration_s: float = 60.0  # escort: how long after the robot has joined the person
+    stamp_s: float = 0.0
+
+
+RequestState = Literal["accepted", "refused", "assigned", "served", "failed"]
+
+
+class RequestStatus(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """What became of a request (``human/<id>/reply``): refused with the reason, assigned to robots, served."""
+
+    SCHEMA: ClassVar[str] = "hrt.request_status/1"
+    request_id: str
+    human_id: str
+    status: RequestState
+    reason: str = ""
+    robots: tuple[str, ...] = ()
+    stamp_s: float = 0.0
+
+
+class HumanState(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Where a person is and what they need now (``human/<id>/state``): what robots keep clear of."""
+
+    SCHEMA: ClassVar[str] = "hrt.human_state/1"
+    human_id: str
+    specialty: str
+    stamp_s: float
+    x_m: float
+    y_m: float
+    vx_m_s: float
+    vy_m_s: float
+    need: str  # the most urgent unmet need: safety, basic, capability, or "" (all met)
+    activity: str  # walking, resting, stabilising, waiting, retreating, idle
+    kit: int = 0  # a medic's care kits left
+
+
+TaskKind = Literal["supplies", "carry", "scout", "escort", "none"]
+
+
+class TaskOrder(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The arbiter tasks one robot for a person (``robot/<id>/task``); kind ``none`` withdraws the order.
+
+    ``lead`` does what was asked (hands over, carries, sweeps, escorts); ``support`` goes along to the site,
+    keeping clear of the person, until the request is served."""
+
+    SCHEMA: ClassVar[str] = "hrt.task_order/1"
+    order_id: str  # the request (or safety need) it serves
+    robot_id: str
+    kind: TaskKind
+    role: Literal["lead", "support"] = "lead"
+    human_id: str = ""
+    victim: int | None = None
+    x_m: float = 0.0  # the site: the victim, the zone's centre, the person when ordered
+    y_m: float = 0.0
+    zone: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # scout: x_min, x_max, y_min, y_max
+    units: int = 1
+    duration_s: float = 0.0  # escort: how long after joining (0: until withdrawn)
+    revision: int = 0
+
+
+class ScoredTeam(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """One candidate team the arbiter weighed: its members, whether it meets the requirement, its score."""
+
+    robots: tuple[str, ...]
+    kinds: tuple[str, ...]
+    feasible: bool
+    reason: str = ""  # why it is not feasible
+    distance_m: float = 0.0  # l: how far its farthest member is from the site
+    round_s: float = 0.0  # the paper's lambda = E[T] of a round trip for this team
+    utility: float = 0.0  # expected rounds of service within the horizon (Eq. 9's objective)
+    energy_percent: float = 0.0  # the trip's energy, summed over the members
+
+
+class ArbiterRecord(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """One decision of the needs arbiter, explained (``team/arbiter``): what triggered it, which need won,
+    the candidates scored and how, the team formed and its expected utility, the needs it overrode."""
+
+    SCHEMA: ClassVar[str] = "hrt.arbiter_record/1"
+    stamp_s: float
+    revision: int
+    trigger: str  # start, request, failure, drain, link, operator, served, safety
+    need: str  # human safety, robot safety, human request, robot basic, utility
+    subject: str  # the request id, person, robot or team the decision is about
+    robots: tuple[str, ...]  # the team formed (empty: none could be)
+    expected_utility: float
+    candidates: tuple[ScoredTeam, ...] = ()
+    overrides: tuple[str, ...] = ()  # needs of the chosen robots this one beat ("c000 basic: energy 0.25")
+    text: str = ""  # the decision in one line
+
+
 MESSAGE_TYPES: tuple[type[msgspec.Struct], ...] = (
     ConflictGroup, Conflicts, VictimReport, Bid, Release, Awards, TeamAssignment, MissionConstants,
     ConstantsRequest, SenseRequest, Sighting, RuleRequest, RuleReply, Score, MissionEvent, MissionStart,
     MissionEnd, Tick, TickDone,
     Command, Ack, RobotState, TreeSnapshot,
+    HumanRequest, RequestStatus, HumanState, TaskOrder, ArbiterRecord,
 )
 
 

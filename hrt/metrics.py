@@ -8,7 +8,7 @@ import statistics
 import msgspec
 
 
-class TrialResult(msgspec.Struct, frozen=True):
+class TrialResult(msgspec.Struct, frozen=True, omit_defaults=True):
     scenario: str
     trial: int
     seed: int
@@ -24,6 +24,17 @@ class TrialResult(msgspec.Struct, frozen=True):
     victims_found: int
     min_separation_m: float  # closest two robots came during the trial
     duration_s: float
+    # people in the team (left out of results.json when the scenario has none: the defaults; None rather than a
+    # float default, because msgspec leaves a default out by identity and a float crossing processes is a copy)
+    humans: int = 0
+    requests: int = 0  # requests accepted
+    requests_served: int = 0
+    requests_refused: int = 0
+    stabilised: int = 0  # victims a medic stabilised
+    closest_human_m: float | None = None  # closest a robot came to a person (None: no person)
+    speed_at_closest_m_s: float | None = None  # that robot's speed then
+    human_rule_breaches: int = 0  # robot-steps within the caution distance of a person faster than the limit
+    failures: int = 0  # robots that failed
 
 
 class Summary(msgspec.Struct, frozen=True):

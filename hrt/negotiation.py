@@ -184,6 +184,17 @@ class TaskMarket:
             self._owned[task][victim] = False
             self._freed = True
 
+    def set_aside(self, task: str, victim: int, holder: str) -> bool:
+        """Keep a victim out of the auction for ``holder`` (a person's request serves it outside the market);
+        False when a robot already owns it. :meth:`forget` of the holder gives it back."""
+        key = (task, victim)
+        if key in self.owner or key in self.done:
+            return False
+        self.reserved[key] = holder
+        self._owned[task][victim] = True
+        self._freed = True  # the next result tells the team it is taken
+        return True
+
     def _drop_reservations(self, robot: str) -> None:
         for (task, victim), planner in list(self.reserved.items()):
             if planner == robot:

@@ -5,6 +5,11 @@ the collision monitor announces conflict groups; the bus delivers; every brain t
 delivers the bids; each team's market awards; the bus delivers the awards. Between decision ticks the fleet
 moves in physics steps of ``physics_dt_s``. Time is a :class:`hrt.clock.LockstepClock`; one seed makes one
 trial, bit for bit.
+
+A scenario with people, requests or faults (:attr:`hrt.scenario.Scenario.uses_arbiter`) has a
+:class:`hrt.team_session.TeamSession`: its teams come from the needs arbiter instead of
+:func:`hrt.team_formation.form_teams`; at the start of each decision tick scripted faults, walks and requests fall
+due and the people decide; at its end the arbiter answers what happened. People walk at every physics step.
 """
 
 from __future__ import annotations
@@ -62,8 +67,16 @@ class Trial:
             obstacle_time_s=obstacles.tackle_time_s,
             obstacle_energy=obstacles.tackle_energy_percent / 100.0,
         )
-        # Teams: one cooperating team, or one team per kind when the kinds do not interact.
-        self.assignment: TeamAssignment = initial_teams(scenario)
+        # Teams: one cooperating team, or one team per kind when the kinds do not interact; formed by the needs
+        # arbiter when the scenario has people, requests or faults.
+        self.session = None
+        if scenario.uses_arbiter:
+            from hrt.team_session import TeamSession
+
+            self.session = TeamSession(self)
+            self.assignment: TeamAssignment = self.session.start_assignment()
+        else:
+            self.assignment = initial_teams(scenario)
         teams = sorted({m.team for m in self.assignment.members})
         self.markets = {t: TaskMarket(self.bus, t, len(self.world.status)) for t in teams}
         self.monitor = CollisionMonitor(self.bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
@@ -90,6 +103,8 @@ class Trial:
         self.sees_all = np.array([b.sees_whole_area for b in self.brains])
         self._needing: np.ndarray | None = None  # waiting victims that need a resource, as last handed out
         self.min_separation_m = math.inf
+        if self.session is not None:
+            self.session.attach()
 
     # -- routing: one subscription per message family, dictionary lookups after that ----------------------
 
@@ -115,6 +130,8 @@ class Trial:
             in_range = d <= self.com_range_m[senders][None, :]
             in_range &= index[:, None] != senders[None, :]  # not to itself
             everything = None
+            if self.session is not None:
+                in_range &= self.session.linked[index][:, None]
             for brain, row in zip(members, in_range):
                 if row.all() or (row.sum() == len(row) - 1 and self.fleet_index[brain.beliefs.robot_id] in senders):
                     if everything is None:
@@ -126,7 +143,8 @@ class Trial:
 
     def _route_awards(self, key: str, awards: Awards) -> None:
         for brain in self.by_team.get(key.split("/")[1], ()):
-            brain.on_awards(awards)
+            if self.session is None or self.session.reaches(self.fleet_index[brain.beliefs.robot_id]):
+                brain.on_awards(awards)
 
     def _route_conflicts(self, key: str, conflicts: Conflicts) -> None:
         for group in conflicts.groups:
@@ -141,6 +159,8 @@ class Trial:
         for brain in self.brains:
             b = brain.beliefs
             if command.target in (b.robot_id, b.kind.value, "all"):
+                if self.session is not None and not self.session.reaches(self.fleet_index[b.robot_id]):
+                    continue  # its link is down: the command never reaches it
                 brain.on_command(command)
 
     def _send_script(self) -> None:
@@ -162,6 +182,8 @@ class Trial:
 
     def decide(self) -> None:
         fleet, world = self.fleet, self.world
+        if self.session is not None:
+            self.session.before_decide()
         needing = world.needs_supply & ~world.supplied
         if self._needing is None or not np.array_equal(needing, self._needing):
             self._needing = needing  # a new object only when a need changed: brains compare by identity first
@@ -189,8 +211,13 @@ class Trial:
         # RUNNING from Recharge), so the runner does not tick it meanwhile: same behaviour, fewer ticks.
         # One under an operator's order is ticked, so that its order is carried out and acknowledged.
         charging = (fleet.mode == CHARGING).tolist()
-        for brain, skip in zip(self.brains, charging):
-            if not skip or brain.orders.mode:
+        if self.session is not None:  # a robot that failed decides nothing any more
+            charging = [c or not a for c, a in zip(charging, self.session.alive.tolist())]
+            ticks = self.session.alive.tolist()
+        else:
+            ticks = None
+        for k, (brain, skip) in enumerate(zip(self.brains, charging)):
+            if not skip or (brain.orders.mode and (ticks is None or ticks[k])):
                 brain.tick()
         self._publish_acks()
         self.bus.pump()
@@ -198,6 +225,8 @@ class Trial:
         for market in self.markets.values():
             market.resolve()
         self.bus.pump()
+        if self.session is not None:
+            self.session.after_decide()
         self.sees_all = np.array([b.sees_whole_area for b in self.brains])
 
     def run(self) -> TrialResult:
@@ -210,6 +239,8 @@ class Trial:
                 self.decide()
             factor = self.world.energy_factor(self.fleet.xy) if hazards else None
             self.fleet.step(sim.physics_dt_s, factor)
+            if self.session is not None:
+                self.session.step(sim.physics_dt_s)
             self.clock.advance(sim.physics_dt_s)
             self._track_separation()
         return self.result()
@@ -245,6 +276,21 @@ class Trial:
             victims_found=int(self.world.discovered.sum()),
             min_separation_m=self.min_separation_m,
             duration_s=self.clock.now_s(),
+            **(self._people_metrics() if self.session is not None else {}),
+        )
+
+    def _people_metrics(self) -> dict:
+        s = self.session
+        return dict(
+            humans=len(s.crew),
+            requests=len(s.request_times),
+            requests_served=sum(1 for r in s.request_times if r.served_s is not None),
+            requests_refused=len(s.refused),
+            stabilised=int(self.world.stabilisations),
+            closest_human_m=round(s.closest_m, 6),
+            speed_at_closest_m_s=round(s.speed_at_closest, 6),
+            human_rule_breaches=s.breaches,
+            failures=int((~s.alive).sum()),
         )
 
 

@@ -33,6 +33,10 @@ sends a live mission; see :mod:`hrt.operator`)::
     x_m = 5.0
     y_m = 20.0
 
+A scenario may also put people in the team (``[[humans]]``, :mod:`hrt.humans`), and script their walks and
+requests, faults of robots, and assertions on the outcome (:mod:`hrt.mission_script`). Such a scenario has its
+teams formed by the needs arbiter (:mod:`hrt.arbiter`; ``arbiter = true`` asks for it without people).
+
 The paper's four scenarios share one map and one set of robot parameters; only the team and the
 cooperation flag change. Every mistake in a file is a :class:`hrt.errors.UserInputError` naming the file and
 the field.
@@ -52,8 +56,11 @@ import numpy as np
 
 from hrt.capabilities import RobotKind
 from hrt.errors import UserInputError
+from hrt.humans import HumanSafetyRule, HumanSpec
+from hrt.keys import check_chunk
 from hrt.kinematics import KindSpec
 from hrt.messages import Verb
+from hrt.mission_script import Assertion, Paused, ScriptedFault, ScriptedRequest, ScriptedWalk, Zone
 from hrt.world import WorldSpec, berth_positions
 
 Positive = Annotated[float, msgspec.Meta(gt=0, le=1e12)]
@@ -110,6 +117,14 @@ class ScenarioFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     cooperative: bool = False
     description: str = ""
     commands: tuple[ScriptedCommand, ...] = ()
+    arbiter: bool = False
+    humans: tuple[HumanSpec, ...] = ()
+    human_safety: HumanSafetyRule = HumanSafetyRule()
+    zones: tuple[Zone, ...] = ()
+    walks: tuple[ScriptedWalk, ...] = ()
+    requests: tuple[ScriptedRequest, ...] = ()
+    faults: tuple[ScriptedFault, ...] = ()
+    assertions: tuple[Assertion, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -124,6 +139,19 @@ class Scenario:
     team: dict[RobotKind, int]
     cooperative: bool
     commands: tuple[ScriptedCommand, ...] = ()
+    arbiter: bool = False
+    humans: tuple[HumanSpec, ...] = ()
+    human_safety: HumanSafetyRule = HumanSafetyRule()
+    zones: tuple[Zone, ...] = ()
+    walks: tuple[ScriptedWalk, ...] = ()
+    requests: tuple[ScriptedRequest, ...] = ()
+    faults: tuple[ScriptedFault, ...] = ()
+    assertions: tuple[Assertion, ...] = ()
+
+    @property
+    def uses_arbiter(self) -> bool:
+        """Its teams are formed by the needs arbiter (people, requests or faults in it, or asked for)."""
+        return bool(self.arbiter or self.humans or self.requests or self.faults)
 
     def roster(self) -> list[tuple[str, RobotKind]]:
         """Every robot of the team with its id (``c000``, ``s000``, ``o000``...), in kind order."""
@@ -247,7 +275,7 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
         except ValueError:
             raise UserInputError(f"{where}: team: unknown robot kind {name!r} (known: carrier, supplier, observer)") from None
         if kind == RobotKind.HUMAN:
-            raise UserInputError(f"{where}: team: human responders are not simulated by the experiment")
+            raise UserInputError(f"{where}: team.human: people are not counted in [team]; list each in [[humans]]")
         if count < 0:
             raise UserInputError(f"{where}: team.{name}: must be >= 0, got {count}")
         if count and robots.kind(kind) is None:
@@ -264,6 +292,14 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
         team=team,
         cooperative=data.cooperative,
         commands=tuple(sorted(data.commands, key=lambda c: c.at_s)),
+        arbiter=data.arbiter,
+        humans=data.humans,
+        human_safety=data.human_safety,
+        zones=data.zones,
+        walks=tuple(sorted(data.walks, key=lambda w: w.at_s)),
+        requests=data.requests,
+        faults=data.faults,
+        assertions=data.assertions,
     )
     if scenario.team_size == 0:
         raise UserInputError(f"{where}: team: no robots")
@@ -276,6 +312,7 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
             raise UserInputError(f"{where}: commands[{k}]: goto needs x_m and y_m")
     check_world(scenario.world, where)
     check_simulation(scenario.simulation, where)
+    check_script(scenario, where)
     for place_name in ("shelter", "charger"):
         place = getattr(scenario.world, place_name)
         berths = place.berths_per_row * place.rows
@@ -291,6 +328,79 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
                 f"{far_m:.1f} m from the {place_name}'s centre, outside its radius of {place.radius_m:g} m"
             )
     return scenario
+
+
+def _inside(area, x_m: float, y_m: float) -> bool:
+    return area.x_min_m <= x_m <= area.x_max_m and area.y_min_m <= y_m <= area.y_max_m
+
+
+def check_script(scenario: Scenario, where: str) -> None:
+    """People, zones, walks, requests, faults and assertions name what exists and ask what the team can do."""
+    world = scenario.world
+    robots = {robot_id for robot_id, _ in scenario.roster()}
+    people: set[str] = set()
+    for k, human in enumerate(scenario.humans):
+        try:
+            check_chunk(human.id, "person id")
+        except ValueError as exc:
+            raise UserInputError(f"{where}: humans[{k}]: {exc}") from None
+        if human.id in people or human.id in robots or human.id in {kind.value for kind in RobotKind} | {"all"}:
+            raise UserInputError(f"{where}: humans[{k}]: id {human.id!r} is already taken")
+        if not _inside(world.area, human.x_m, human.y_m):
+            raise UserInputError(f"{where}: humans[{k}] ({human.id}): ({human.x_m:g}, {human.y_m:g}) is outside the mission area")
+        if any(math.hypot(human.x_m - z.x_m, human.y_m - z.y_m) <= z.radius_m for z in world.hazards):
+            raise UserInputError(f"{where}: humans[{k}] ({human.id}): starts inside a hazard")
+        people.add(human.id)
+    zones: set[str] = set()
+    for k, zone in enumerate(scenario.zones):
+        if zone.name in zones or not zone.name:
+            raise UserInputError(f"{where}: zones[{k}]: name {zone.name!r} is empty or given twice")
+        if not (zone.x_min_m < zone.x_max_m and zone.y_min_m < zone.y_max_m):
+            raise UserInputError(f"{where}: zones[{k}] ({zone.name}): each minimum must be below its maximum")
+        zones.add(zone.name)
+
+    def person(table: str, k: int, human: str) -> None:
+        if human not in people:
+            known = ", ".join(sorted(people)) or "none"
+            raise UserInputError(f"{where}: {table}[{k}]: unknown person {human!r} (people of this scenario: {known})")
+
+    for k, walk in enumerate(scenario.walks):
+        person("walks", k, walk.human)
+        if not _inside(world.area, walk.x_m, walk.y_m):
+            raise UserInputError(f"{where}: walks[{k}]: ({walk.x_m:g}, {walk.y_m:g}) is outside the mission area")
+    for k, request in enumerate(scenario.requests):
+        person("requests", k, request.human)
+        reason = request_refusal(scenario, request.kind, request.victim, request.zone)
+        if reason:
+            raise UserInputError(f"{where}: requests[{k}] ({request.kind} for {request.human}): {reason}")
+    for k, fault in enumerate(scenario.faults):
+        if fault.robot not in robots:
+            raise UserInputError(f"{where}: faults[{k}]: unknown robot {fault.robot!r} (robots of this team: "
+                                 f"{', '.join(sorted(robots))})")
+    for k, assertion in enumerate(scenario.assertions):
+        if isinstance(assertion, Paused):
+            if assertion.robot not in robots:
+                raise UserInputError(f"{where}: assertions[{k}] (paused): unknown robot {assertion.robot!r}")
+            if assertion.resumed_by_s < assertion.at_s:
+                raise UserInputError(f"{where}: assertions[{k}] (paused): resumed_by_s ({assertion.resumed_by_s:g}) "
+                                     f"is before at_s ({assertion.at_s:g})")
+
+
+def request_refusal(scenario: Scenario, kind: str, victim: int | None, zone: str) -> str:
+    """Why a request cannot be served by this scenario's team ("" when it can): what a live request is told too."""
+    robots = [scenario.robots.kind(k) for k, n in scenario.team.items() if n > 0]
+    if kind == "supplies" and not any(spec.resources > 0 for spec in robots):
+        return "no robot of this team carries supplies (no supplier)"
+    if kind == "carry":
+        if not any(spec.capacity > 0 for spec in robots):
+            return "no robot of this team can carry a victim"
+        if victim is not None and not 0 <= victim < scenario.world.victims:
+            return f"unknown victim {victim} (victims are 0..{scenario.world.victims - 1})"
+    if kind == "scout":
+        names = [z.name for z in scenario.zones]
+        if zone not in names:
+            return f"unknown zone {zone!r} (zones of this scenario: {', '.join(names) or 'none'})"
+    return ""
 
 
 def load_scenario(name_or_path: str) -> Scenario:

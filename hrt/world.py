@@ -82,6 +82,8 @@ class WorldSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # trial, the buildings do not. When given, ``victim_clusters`` is not used.
     victim_sites: tuple[tuple[Coordinate, Coordinate], ...] = ()
     needs_supply_fraction: Fraction = 0.0  # share of victims that need a resource before they can be carried
+    # share of victims that need a medic (a human responder) to stabilise them before a robot may carry them
+    needs_care_fraction: Fraction = 0.0
     reach_m: Positive = 1.0  # a robot this close to a victim may pick it up or supply it
     pick_up_time_s: NonNegative = 1.0  # per victim
     drop_off_time_s: NonNegative = 1.0  # per round, whatever the load
@@ -128,6 +130,18 @@ class World:
     supplies: int = 0
     recharges: int = 0
     encounters: int = 0
+    # Victims that need a medic first: hidden from the robots (not sensed, not picked up) until stabilised.
+    needs_care: np.ndarray | None = None  # (N,) bool
+    stabilised: np.ndarray | None = None  # (N,) bool
+    stabilisations: int = 0
+
+    def __post_init__(self) -> None:
+        n = len(self.status)
+        if self.needs_care is None:
+            self.needs_care = np.zeros(n, dtype=bool)
+        if self.stabilised is None:
+            self.stabilised = np.zeros(n, dtype=bool)
+        self.held = self.needs_care & ~self.stabilised  # needs a medic now
 
     @classmethod
     def generate(cls, spec: WorldSpec, rng: np.random.Generator) -> "World":
@@ -149,6 +163,8 @@ class World:
                 [rng.uniform(area.x_min_m, area.x_max_m, n), rng.uniform(area.y_min_m, area.y_max_m, n)]
             )
         needs_supply = rng.random(n) < spec.needs_supply_fraction
+        # drawn after everything else, and only when asked for: maps without it draw exactly as before
+        needs_care = rng.random(n) < spec.needs_care_fraction if spec.needs_care_fraction > 0 else None
         return cls(
             spec=spec,
             victims_xy=xy,
@@ -156,6 +172,7 @@ class World:
             supplied=np.zeros(n, dtype=bool),
             status=np.zeros(n, dtype=np.int8),
             discovered=np.zeros(n, dtype=bool),
+            needs_care=needs_care,
         )
 
     # -- perception ---------------------------------------------------------------------------------------
@@ -166,7 +183,7 @@ class World:
         if len(xy) == 0:
             return []
         ranges = np.asarray(sensing_range_m, dtype=float)
-        waiting = self.status == VictimStatus.WAITING
+        waiting = self.available()
         if len(xy) * len(self.victims_xy) <= 100_000:
             d2 = ((xy[:, None, :] - self.victims_xy[None, :, :]) ** 2).sum(axis=2)
             inside = d2 <= ranges[:, None] ** 2
@@ -192,8 +209,15 @@ class World:
 
     def waiting_mask(self) -> np.ndarray:
         """What a robot whose sensing covers the whole map sees: which victims wait (a fresh array)."""
-        waiting = self.status == VictimStatus.WAITING
+        waiting = self.available()
         self.discovered |= waiting
+        return waiting
+
+    def available(self) -> np.ndarray:
+        """Waiting victims a robot may see and serve: not those that still need a medic (a fresh array)."""
+        waiting = self.status == VictimStatus.WAITING
+        if self.held.any():
+            waiting &= ~self.held
         return waiting
 
     # -- rules ---------------------------------------------------------------------------------------------
@@ -213,8 +237,33 @@ class World:
             return RuleResult(False, "victim out of reach")
         if self.needs_supply[victim] and not self.supplied[victim]:
             return RuleResult(False, "victim needs a resource first")
+        if self.held[victim]:
+            return RuleResult(False, "victim needs a medic first")
         self.status[victim] = VictimStatus.CARRIED
         return RuleResult(True)
+
+    def stabilise(self, medic_xy: np.ndarray, victim: int) -> RuleResult:
+        """A medic within reach of a waiting victim that needs care stabilises it: robots may carry it now."""
+        if not 0 <= victim < len(self.status):
+            return RuleResult(False, f"no victim {victim}")
+        if self.status[victim] != VictimStatus.WAITING:
+            return RuleResult(False, "victim is not waiting")
+        if not self.held[victim]:
+            return RuleResult(False, "victim needs no care")
+        if not self._near(medic_xy, victim):
+            return RuleResult(False, "victim out of reach")
+        self.stabilised[victim] = True
+        self.held[victim] = False
+        self.stabilisations += 1
+        return RuleResult(True)
+
+    def put_down(self, victims: list[int], xy: np.ndarray) -> list[int]:
+        """Victims on a robot that failed are left where it stopped, waiting again; returns those put down."""
+        down = [v for v in victims if self.status[v] == VictimStatus.CARRIED]
+        for victim in down:
+            self.status[victim] = VictimStatus.WAITING
+            self.victims_xy[victim] = xy
+        return down
 
     def supply(self, robot_xy: np.ndarray, victim: int, resources_left: int) -> RuleResult:
         """Eq. 15: a supplier within reach gives one unit of resource to a waiting victim that needs it."""

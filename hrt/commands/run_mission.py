@@ -1,0 +1,74 @@
+"""``hrt run-mission FILE``: run a scripted mission in the lockstep runner and check its assertions.
+
+One trial of the scenario (seed ``--seed``): its people, operator commands, requests, faults and walks happen
+at their times; then every ``[[assertions]]`` entry is checked and printed with the times that decide it. Exit
+code 0 when every assertion holds, 1 when one fails (each failure named with its times), 2 for a bad file.
+``--out DIR`` writes ``log.jsonl`` (every mission event and arbiter record, in order) and ``result.json``;
+``--why ROBOT`` prints the arbiter's latest record about that robot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+HELP = "run a scripted mission file (people, requests, faults, assertions) in the lockstep runner; exit 1 if an assertion fails"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", metavar="FILE", help="a scenario file (.toml) or a packaged scenario name")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the trial (default 0)")
+    parser.add_argument("--out", type=Path, default=None, help="directory for log.jsonl and result.json")
+    parser.add_argument("--why", metavar="ROBOT", action="append", default=[],
+                        help="print the arbiter's latest record about ROBOT (repeatable)")
+    parser.add_argument("--quiet", action="store_true", help="print only the verdicts")
+
+
+def run(args: argparse.Namespace) -> int:
+    import msgspec
+
+    from hrt.arbiter import why
+    from hrt.errors import UserInputError
+    from hrt.runner import Trial
+    from hrt.scenario import load_scenario
+
+    if args.seed < 0:
+        raise UserInputError(f"--seed must be >= 0, got {args.seed}")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
+    scenario = load_scenario(args.scenario)  # a robot-only scenario runs with form_teams, and asserts nothing
+    trial = Trial(scenario, args.seed)
+    result = trial.run()
+    session = trial.session
+    if not args.quiet:
+        print(f"{scenario.name}: seed {args.seed}, {result.duration_s:g} s: rescued {result.rescued}, "
+              f"energy per rescued {result.energy_per_rescued:.1f} % of a battery")
+        if session is not None:
+            for event in session.log:
+                print(f"  {event.stamp_s:7.1f} s  {event.event:<16} {event.robot_id:<8} {event.detail}")
+            print("arbiter:")
+            for record in session.records:
+                print(f"  {record.stamp_s:7.1f} s  #{record.revision:<3} {record.text}")
+    for robot in args.why:
+        record = why(session.records, robot) if session is not None else None
+        print(f"why {robot}: " + (record.text if record else "no arbiter record names it"))
+    verdicts = session.verdicts() if session is not None else []
+    for verdict in verdicts:
+        print(str(verdict))
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        entries = sorted([(e.stamp_s, 0, e) for e in (session.log if session else [])]
+                         + [(r.stamp_s, 1, r) for r in (session.records if session else [])], key=lambda x: (x[0], x[1]))
+        with (args.out / "log.jsonl").open("w") as handle:
+            for _, _, entry in entries:
+                handle.write(json.dumps({"schema": entry.SCHEMA, "data": msgspec.to_builtins(entry)}) + "\n")
+        (args.out / "result.json").write_text(json.dumps({
+            "result": msgspec.to_builtins(result),
+            "verdicts": [{"assertion": v.assertion, "passed": v.passed, "detail": v.detail} for v in verdicts],
+        }, indent=2, default=str) + "\n")
+    failed = [v for v in verdicts if not v.passed]
+    if failed:
+        print(f"{len(failed)} of {len(verdicts)} assertion(s) failed")
+        return 1
+    return 0

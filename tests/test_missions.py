@@ -1,0 +1,186 @@
+"""Scripted missions: people, requests, faults and assertions, run in the lockstep runner; and their bad input."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrt import keys
+from hrt.cli import main
+from hrt.errors import UserInputError
+from hrt.humans import HumanSafetyRule
+from hrt.messages import HumanRequest, RequestStatus
+from hrt.runner import Trial
+from hrt.scenario import load_scenario, parse_scenario
+from hrt.world import VictimStatus
+
+MISSIONS = Path(__file__).resolve().parent.parent / "examples" / "missions"
+EXAMPLES = sorted(MISSIONS.glob("*.toml"))
+
+
+def run(path: Path, seed: int = 0) -> Trial:
+    trial = Trial(load_scenario(str(path)), seed)
+    trial.run()
+    return trial
+
+
+@pytest.fixture(scope="module")
+def trials() -> dict[str, Trial]:
+    return {p.stem: run(p) for p in EXAMPLES}
+
+
+def test_there_are_several_example_missions():
+    assert {p.stem for p in EXAMPLES} >= {"medic", "carrier-fails", "operator-and-faults", "hazard-escort"}
+
+
+@pytest.mark.parametrize("name", [p.stem for p in EXAMPLES])
+def test_every_example_mission_meets_its_assertions(trials, name):
+    trial = trials[name]
+    verdicts = trial.session.verdicts()
+    assert verdicts, f"{name} asserts nothing"
+    assert [str(v) for v in verdicts if not v.passed] == []
+    result = trial.result()
+    assert result.human_rule_breaches == 0
+    assert result.closest_human_m is not None and result.speed_at_closest_m_s is not None
+
+
+def test_the_medic_asks_for_supplies_and_carries_and_the_log_says_why_each_robot_went(trials):
+    s = trials["medic"].session
+    served = [e for e in s.log if e.event == "request_served"]
+    kinds = {e.detail.split("(")[1].split(" ")[0] for e in served}
+    assert kinds == {"supplies", "carry"}
+    for event in served:
+        request_id = event.detail.split(" ")[0]
+        record = next(r for r in reversed(s.records) if r.subject == request_id and r.robots)
+        assert event.robot_id in record.robots, (event, record.text)
+        assert record.need == "human request" and record.candidates and record.expected_utility > 0
+    # supplies can only come from the supplier (the only robot with resources): the record scored the others
+    supplies = [r for r in s.records if "supplies" in r.text and r.robots]
+    assert supplies and all(r.robots == ("s000",) for r in supplies)
+    assert any(c.reason.startswith("resources 0") for r in supplies for c in r.candidates)
+    world = trials["medic"].world
+    assert world.stabilisations >= 2
+    carried = [int(e.detail.split("victim ")[1]) for e in s.log if e.event == "request" and "carry" in e.detail]
+    rescued_after_care = [v for v in carried if world.status[v] == VictimStatus.RESCUED]
+    assert rescued_after_care and all(world.stabilised[v] for v in rescued_after_care)
+
+
+def test_a_carrier_that_dies_mid_task_is_replaced_and_the_victim_still_rescued(trials):
+    trial = trials["carrier-fails"]
+    s = trial.session
+    fault = next(e for e in s.log if e.event == "fault")
+    assert fault.robot_id == "c002" and len(fault.victims) == 1  # it had the requested victim on board
+    victim = fault.victims[0]
+    served = next(e for e in s.log if e.event == "request_served")
+    assert served.robot_id != "c002" and served.stamp_s > fault.stamp_s
+    assert trial.world.status[victim] == VictimStatus.RESCUED
+    reformed = [r for r in s.records if r.trigger == "failure"]
+    assert any("c002 can no longer serve" in r.text and r.robots and "c002" not in r.robots for r in reformed)
+    assert {m.robot_id for m in trial.assignment.members} == {"c000", "c001"}  # the utility team, formed again
+
+
+def test_a_person_in_danger_is_escorted_before_anything_else(trials):
+    s = trials["hazard-escort"].session
+    danger = next(e for e in s.log if e.event == "danger")
+    safe = next(e for e in s.log if e.event == "safe")
+    assert safe.stamp_s > danger.stamp_s
+    record = next(r for r in s.records if r.need == "human safety")
+    assert record.stamp_s == danger.stamp_s and record.robots
+
+
+def test_operator_pause_and_link_loss_are_seen_in_the_mission(trials):
+    s = trials["operator-and-faults"].session
+    assert s.modes["c000"][:2] == [(30.0, "paused"), (50.0, "")]
+    assert [e.event for e in s.log if e.robot_id == "c001"] == ["fault", "link_up"]
+
+
+def test_the_speed_rule_near_people():
+    rule = HumanSafetyRule(caution_m=3.0, speed_limit_m_s=0.5)
+    # it could be inside 3 m before deciding again at 3 + (2 + 1.2) * 0.5 = 4.6 m: slow from there on
+    assert rule.speed_cap(4.5, 2.0, 1.2, 0.5) == 0.5
+    assert rule.speed_cap(4.7, 2.0, 1.2, 0.5) == float("inf")
+
+
+def test_a_failed_assertion_exits_1_with_the_assertion_and_its_times(tmp_path, capsys):
+    text = (MISSIONS / "operator-and-faults.toml").read_text().replace("resumed_by_s = 51.0", "resumed_by_s = 45.0")
+    path = tmp_path / "late.toml"
+    path.write_text(text)
+    assert main(["run-mission", str(path), "--quiet", "--out", str(tmp_path / "out")]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL c000 paused at 35 s and resumed by 45 s: paused at 35 s, resumed at 50 s" in out
+    assert (tmp_path / "out" / "log.jsonl").read_text().count("hrt.arbiter_record/1") >= 2
+
+
+# -- bad input -------------------------------------------------------------------------------------------------
+
+BASE = """
+name = "bad"
+map = "paper"
+robots = "paper"
+cooperative = true
+[team]
+carrier = 2
+observer = 1
+[[humans]]
+id = "medic1"
+specialty = "medic"
+x_m = 0.0
+y_m = 20.0
+[[zones]]
+name = "north"
+x_min_m = -5.0
+x_max_m = 5.0
+y_min_m = 60.0
+y_max_m = 70.0
+"""
+
+
+@pytest.mark.parametrize("table, message", [
+    ('[[requests]]\nat_s = 5.0\nhuman = "nobody"\nkind = "escort"',
+     "requests[0]: unknown person 'nobody' (people of this scenario: medic1)"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "supplies"',
+     "requests[0] (supplies for medic1): no robot of this team carries supplies (no supplier)"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "scout"\nzone = "south"',
+     "requests[0] (scout for medic1): unknown zone 'south' (zones of this scenario: north)"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "carry"\nvictim = 500',
+     "requests[0] (carry for medic1): unknown victim 500 (victims are 0..129)"),
+    ('[[faults]]\nat_s = 5.0\nrobot = "c009"\nkind = "fail"', "faults[0]: unknown robot 'c009'"),
+    ('[[walks]]\nat_s = -1.0\nhuman = "medic1"\nx_m = 0.0\ny_m = 0.0', "Expected `float` >= 0.0 - at `$.walks[0].at_s`"),
+    ('[[requests]]\nat_s = -2.0\nhuman = "medic1"\nkind = "escort"', "Expected `float` >= 0.0 - at `$.requests[0].at_s`"),
+    ('[[assertions]]\nkind = "rescued_most"\ncount = 3', "Invalid value 'rescued_most' - at `$.assertions[0].kind`"),
+    ('[[assertions]]\nkind = "human_safe"\ndistance_m = 3.0', "Object missing required field `speed_m_s` - at `$.assertions[0]`"),
+    ('[[assertions]]\nkind = "paused"\nrobot = "c000"\nat_s = 30.0\nresumed_by_s = 10.0',
+     "assertions[0] (paused): resumed_by_s (10) is before at_s (30)"),
+])
+def test_a_bad_mission_file_is_refused_with_one_line_naming_it(table, message):
+    with pytest.raises(UserInputError) as info:
+        parse_scenario(BASE + table, "bad.toml")
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_bad_mission_file_exits_2_with_one_line(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE + '[[requests]]\nat_s = 5.0\nhuman = "nobody"\nkind = "escort"\n')
+    assert main(["run-mission", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "unknown person 'nobody'" in err
+
+
+def test_a_bad_live_request_is_refused_with_a_reason_and_the_mission_goes_on():
+    scenario = parse_scenario(BASE + "[[assertions]]\nkind = \"rescued_at_least\"\ncount = 1\n", "ok.toml")
+    trial = Trial(scenario.with_duration(60.0), 0)
+    replies: list[RequestStatus] = []
+    trial.bus.subscribe(keys.ALL_HUMAN_REPLIES, lambda key, status: replies.append(status))
+    trial.decide()
+    trial.bus.publish(keys.human_request("medic1"), HumanRequest("x1", "medic1", "supplies"))
+    trial.bus.publish(keys.human_request("ghost"), HumanRequest("x2", "ghost", "escort"))
+    trial.bus.publish(keys.human_request("medic1"), HumanRequest("x3", "medic1", "scout", zone="nowhere"))
+    trial.bus.publish(keys.human_request("medic1"), HumanRequest("x4", "medic1", "escort", duration_s=20.0))
+    result = trial.run()
+    refused = {r.request_id: r.reason for r in replies if r.status == "refused"}
+    assert refused == {"x1": "no robot of this team carries supplies (no supplier)",
+                       "x3": "unknown zone 'nowhere' (zones of this scenario: north)"}
+    # a request from a person nobody knows is refused too, but there is nobody to answer on its key
+    assert [r.reason for r in trial.session.refused if r.request_id == "x2"] == ["unknown person 'ghost'"]
+    assert any(r.request_id == "x4" and r.status == "served" for r in replies)
+    assert result.rescued > 0 and result.requests == 1 and result.requests_refused == 3
