@@ -184,3 +184,10 @@ def test_a_bad_live_request_is_refused_with_a_reason_and_the_mission_goes_on():
     assert [r.reason for r in trial.session.refused if r.request_id == "x2"] == ["unknown person 'ghost'"]
     assert any(r.request_id == "x4" and r.status == "served" for r in replies)
     assert result.rescued > 0 and result.requests == 1 and result.requests_refused == 3
+
+
+def test_the_responder_experiment_scenarios_have_0_1_and_3_people():
+    for n in (0, 1, 3):
+        scenario = load_scenario(f"humans-{n}")
+        assert len(scenario.humans) == n and scenario.uses_arbiter
+        assert scenario.world.needs_care_fraction == 0.2
