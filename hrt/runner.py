@@ -21,7 +21,6 @@ import numpy as np
 from hrt import keys
 from hrt.brain import RobotBrain, Sensed, SeenAll
 from hrt.bus import InMemoryBus
-from hrt.capabilities import RobotKind
 from hrt.clock import LockstepClock
 from hrt.crew import berths as crew_berths, brain_for, initial_teams
 from hrt.kinematics import CHARGING, MOVING, KinematicFleet, close_pairs, min_separation_m

@@ -150,6 +150,9 @@ def test_mission_upload_download_start_pause_progress_to_the_end_and_land(flight
     assert wait_until(lambda: progress and progress[-1][0] >= 1)  # the first corner reached, on to the second
     f.mission.pause_mission()
     assert wait_until(lambda: f.telemetry.flight_mode() == FlightMode.HOLD)
+    # in HOLD it brakes from 8 m/s: measure where it holds once it has stopped (a loaded machine may report the
+    # mode before the braking is over)
+    assert wait_until(lambda: math.hypot(f.state.vn_m_s, f.state.ve_m_s) < 0.2)
     held = (f.state.north_m, f.state.east_m)
     time.sleep(0.5)
     assert math.dist(held, (f.state.north_m, f.state.east_m)) < 1.0  # paused: the mission does not go on

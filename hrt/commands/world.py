@@ -165,6 +165,7 @@ def _run_lockstep(args: argparse.Namespace, scenario, expect: int) -> int:
     from comms.live_node import StopFlag, open_node
     from hrt import keys
     from hrt.clock import LockstepClock, WallClock
+    from hrt.errors import UserInputError
     from hrt.lockstep_bus import NodeDidNotAnswer, remote_brains, serve_rules
     from hrt.messages import MissionEnd, MissionStart, Score
     from hrt.runner import Trial
