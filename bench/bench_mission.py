@@ -102,10 +102,12 @@ def ack_latency(n: int, rounds: int = 20) -> None:
         scenario = robots_scenario(n, folder)
         port = free_port()
         mission = f"acks{port}"
+        state = folder / "state"  # the mission's credentials: the bench logs in as its operator
         launcher = subprocess.Popen(hrt("mission", "--headless", "--scenario", str(scenario), "--uav-model", "kinematic",
                                         "--speed", "1", "--duration", "3000", "--out", str(folder / "out"),
                                         "--listen", f"tcp/127.0.0.1:{port}", "--mission", mission),
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT,
+                                    env=dict(os.environ, HRT_STATE_DIR=str(state)))
         real = WallClock(1.0)
         try:
             bus = None
@@ -114,7 +116,12 @@ def ack_latency(n: int, rounds: int = 20) -> None:
                     print(f"  {n} robots: the mission did not start (exit code {launcher.returncode})")
                     return
                 try:
-                    bus = ZenohBus.open(client_config([f"tcp/127.0.0.1:{port}"]), mission, codec(), "bench", real)
+                    from comms.zenoh_auth import apply_settings, client_auth_settings, load_credentials
+
+                    config = client_config([f"tcp/127.0.0.1:{port}"])
+                    apply_settings(config, client_auth_settings(load_credentials(state / mission / "credentials.json"),
+                                                                "operator"))
+                    bus = ZenohBus.open(config, mission, codec(), "bench", real)
                 except Exception:
                     time.sleep(0.2)
             heard: dict[str, float] = {}
