@@ -66,14 +66,16 @@ def validate_mission(mission: str) -> str:
     return mission
 
 
-def _endpoint_arg(text: str) -> str:
+def endpoint_arg(text: str) -> str:
+    """An argparse type: a checked endpoint, or the check's message as the flag's error."""
     try:
         return validate_endpoint(text)
     except UserInputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _mission_arg(text: str) -> str:
+def mission_arg(text: str) -> str:
+    """An argparse type: a checked mission name, or the check's message as the flag's error."""
     try:
         return validate_mission(text)
     except UserInputError as exc:
@@ -85,16 +87,16 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, default_mode: str = "pe
     group = parser.add_argument_group("Zenoh")
     group.add_argument("--mode", choices=MODES, default=None, help=f"Zenoh session mode (default: {default_mode})")
     group.add_argument(
-        "--connect", metavar="EP", action="append", default=[], type=_endpoint_arg,
+        "--connect", metavar="EP", action="append", default=[], type=endpoint_arg,
         help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
     )
     group.add_argument(
-        "--listen", metavar="EP", action="append", default=[], type=_endpoint_arg,
+        "--listen", metavar="EP", action="append", default=[], type=endpoint_arg,
         help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
     )
     group.add_argument("--zenoh-config", metavar="FILE", default=None, help="Zenoh JSON5 config file; flags override it")
     group.add_argument(
-        "--mission", metavar="NAME", default=DEFAULT_MISSION, type=_mission_arg,
+        "--mission", metavar="NAME", default=DEFAULT_MISSION, type=mission_arg,
         help=f"mission name: every key lives under hrt/NAME/ (default: {DEFAULT_MISSION})",
     )
     group.add_argument(

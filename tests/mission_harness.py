@@ -70,3 +70,9 @@ def kill_all(mission: str) -> None:
 
 def read_json(path: Path) -> dict:
     return json.loads(path.read_text())
+
+
+def wait_for_start(out: Path) -> None:
+    """Until the mission in ``out`` has started (its log holds mission_start)."""
+    log = out / "mission.log"
+    wait_for(lambda: log.exists() and "mission_start" in log.read_text(), "the mission to start")

@@ -9,7 +9,8 @@ import sys
 import time
 
 import pytest
-from mission_harness import ROOT, free_port, hrt, kill_all, pid_of, processes_of, read_json, start, wait_for
+from mission_harness import (ROOT, free_port, hrt, kill_all, pid_of, processes_of, read_json, start, wait_for,
+                             wait_for_start)
 from test_live_parts import check_log_against_score
 
 from hrt.mission_log import read_log
@@ -69,8 +70,7 @@ def test_outside_tools_watch_and_command_a_live_mission_and_ctrl_c_ends_it_clean
     launcher = start(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out")
     connect = ["--connect", f"tcp/127.0.0.1:{port}", "--mission", mission, "--credentials", str(credentials(mission))]
     try:
-        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
-                 "the mission to start")
+        wait_for_start(tmp_path)
         watch = subprocess.run([sys.executable, "examples/watch.py", *connect, "--seconds", "3"], capture_output=True,
                                text=True, timeout=60, cwd=ROOT)
         assert watch.returncode == 0, watch.stderr
@@ -220,8 +220,7 @@ def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_cra
     port = free_port()
     launcher = start(mission_argv(mission, port, tmp_path, 120.0), tmp_path / "mission.out")
     try:
-        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
-                 "the mission to start")
+        wait_for_start(tmp_path)
         with zenoh.open(operator_config(mission, port)) as session:  # an operator's tool gone wrong
             for _ in range(20):
                 for key in LISTENED:
@@ -283,8 +282,7 @@ def test_only_operators_may_command_thousands_of_attempts_none_obeyed_and_the_op
     launcher = start(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out")
     attempts = 2000
     try:
-        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
-                 "the mission to start")
+        wait_for_start(tmp_path)
         config = operator_config(mission, port)
         config.insert_json5("transport/auth/usrpwd", '{"user": "intruder", "password": "guess"}')
         with pytest.raises(zenoh.ZError):  # no credentials of the mission: no session at all
@@ -326,8 +324,7 @@ def test_a_launcher_killed_outright_leaves_no_process_behind(tmp_path):
                          "--listen", f"tcp/127.0.0.1:{free_port()}", "--out", str(tmp_path), "--mission", mission),
                      tmp_path / "mission.out")
     try:
-        wait_for(lambda: (tmp_path / "mission.log").exists() and "mission_start" in (tmp_path / "mission.log").read_text(),
-                 "the mission to start")
+        wait_for_start(tmp_path)
         found = subprocess.run(["pgrep", "-P", str(launcher.pid)], capture_output=True, text=True)
         children = [int(p) for p in found.stdout.split()]
         assert len(children) == 12  # the router, the world, 3 drones, 7 robots
@@ -356,8 +353,7 @@ def test_a_mission_on_an_ordinary_router_and_a_robot_id_used_twice(tmp_path):
         launcher = start(hrt("mission", "--scenario", "3C3O-C", "--uav-model", "kinematic", "--speed", "20",
                              "--duration", "60", "--headless", "--connect", endpoint, "--out", str(tmp_path / "m"),
                              "--mission", mission), tmp_path / "mission.out")
-        wait_for(lambda: (tmp_path / "m" / "mission.log").exists()
-                 and "mission_start" in (tmp_path / "m" / "mission.log").read_text(), "the mission to start")
+        wait_for_start(tmp_path / "m")
         twice = subprocess.run(hrt("robot", "--id", "c001", "--connect", endpoint, "--mission", mission,
                                    "--scenario", "3C3O-C"), capture_output=True, text=True, timeout=60, cwd=ROOT)
         assert twice.returncode == 2

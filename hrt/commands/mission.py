@@ -26,24 +26,9 @@ DRONE_VEHICLE_PORT = 18570  # + sysid - 1: where drone k listens (hrt uav's defa
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from comms.zenoh_flags import validate_mission, validate_endpoint
+    from comms.zenoh_flags import endpoint_arg as endpoint
+    from comms.zenoh_flags import mission_arg as mission
     from hrt.commands.world import positive
-
-    def endpoint(text: str) -> str:
-        from hrt.errors import UserInputError
-
-        try:
-            return validate_endpoint(text)
-        except UserInputError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
-
-    def mission(text: str) -> str:
-        from hrt.errors import UserInputError
-
-        try:
-            return validate_mission(text)
-        except UserInputError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
 
     parser.add_argument("--scenario", default="mission", help="packaged scenario or .toml file (default: mission)")
     parser.add_argument("--speed", type=positive("--speed"), default=1.0, help="times faster than real time (default 1)")
