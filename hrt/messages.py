@@ -161,6 +161,7 @@ class Sighting(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     waiting_xy_m: tuple[tuple[float, float], ...]
     needs_supply: tuple[bool, ...]
     gone_ids: tuple[int, ...]
+    robots_xy_m: tuple[tuple[float, float], ...] = ()  # other robots near it, nearest first (last known places)
 
 
 Rule = Literal["pick_up", "supply", "drop_off", "restock", "recharge"]

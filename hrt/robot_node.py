@@ -181,6 +181,8 @@ class RobotNode:
                 self._holding_blind = False
                 self.bus.publish(keys.LOG, MissionEvent(event="world_back", stamp_s=self.clock.now_s(),
                                                         robot_id=self.robot_id))
+            if hasattr(self.body, "set_neighbours"):  # a kinematic body's reflex keeps clear of them
+                self.body.set_neighbours(sighting.robots_xy_m)
             self.brain.inbox.sensed = Sensed(
                 np.array(sighting.waiting_ids, dtype=int), np.array(sighting.waiting_xy_m, dtype=float).reshape(-1, 2),
                 np.array(sighting.needs_supply, dtype=bool), np.array(sighting.gone_ids, dtype=int))

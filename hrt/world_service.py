@@ -48,6 +48,9 @@ from hrt.world import RuleResult, VictimStatus, World
 from hrt.world_port import constants_of, sighting_of
 
 
+NEIGHBOURS_M = 10.0  # how far around a robot the world names the others (for its collision reflex)
+
+
 def world_of(scenario: Scenario, seed: int) -> World:
     """The ground truth a lockstep trial of ``scenario`` with ``seed`` starts from (the same victims)."""
     world_seed, _ = np.random.SeedSequence(int(seed)).spawn(2)
@@ -179,7 +182,20 @@ class WorldService:
         if not all(math.isfinite(v) for v in (request.x_m, request.y_m, request.range_m)) or request.range_m < 0:
             return None
         [(waiting, gone)] = self.world.sense(np.array([[request.x_m, request.y_m]]), np.array([request.range_m]))
-        return sighting_of(self.world, waiting, gone)
+        return msgspec.structs.replace(sighting_of(self.world, waiting, gone),
+                                       robots_xy_m=self._robots_near(request.robot_id, request.x_m, request.y_m))
+
+    def _robots_near(self, robot_id: str, x_m: float, y_m: float) -> tuple[tuple[float, float], ...]:
+        """The other ground robots within NEIGHBOURS_M of (x, y), nearest first, where they last said they were
+        (what a robot's own collision reflex keeps clear of; flying robots are above the ground ones)."""
+        near = []
+        for other, s in self.states.items():
+            if other == robot_id or s.z_m > 1.0:
+                continue
+            d = math.hypot(s.x_m - x_m, s.y_m - y_m)
+            if d <= NEIGHBOURS_M:
+                near.append((d, (s.x_m, s.y_m)))
+        return tuple(xy for _, xy in sorted(near))
 
     def _on_rule(self, key: str, r: RuleRequest) -> RuleReply:
         if self.ended is not None:

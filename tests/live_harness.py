@@ -33,7 +33,8 @@ class LiveInProcess:
         b = beliefs_for(self.scenario, index)
         body = KinematicBody(robot_id, kind, float(b.berth_xy[0]), float(b.berth_xy[1]), b.energy_per_m, self.clock,
                              self.scenario.simulation.physics_dt_s, world=self.scenario.world,
-                             sensing_range_m=b.sensing_range_m, rng=np.random.default_rng([seed, index]))
+                             sensing_range_m=b.sensing_range_m, rng=np.random.default_rng([seed, index]),
+                             safety_distance_m=self.scenario.simulation.safety_distance_m)
         endpoint = self.bus.endpoint(robot_id)
         node = RobotNode(endpoint, self.scenario, robot_id, body, self.clock, BusWorld(endpoint, robot_id),
                          self.service.assignment, advance_body=body.advance_to)

@@ -49,3 +49,29 @@ def test_stop_latches_and_charging_fills_the_battery():
 def test_an_observer_is_not_a_ugv():
     with pytest.raises(ValueError, match="carrier or a supplier"):
         KinematicUGV("o1", RobotKind.OBSERVER, 0, 0, 0.0015, LockstepClock())
+
+
+def test_a_body_keeps_clear_of_the_robots_it_is_told_of_and_gets_past_them():
+    import math
+
+    from hrt.clock import LockstepClock
+    from hrt.capabilities import RobotKind as Kind
+    from vehicles.ugv.kinematic import KinematicBody
+
+    clock = LockstepClock()
+    body = KinematicBody("c000", Kind.CARRIER, 0.0, 0.0, 0.0, clock, physics_dt_s=0.25, safety_distance_m=1.5)
+    body.set_neighbours([(0.0, 5.0), (50.0, 50.0)])  # one standing right on its way north
+    body.goto(0.0, 10.0, 1.0)
+    closest = math.inf
+    for _ in range(200):
+        clock.advance(0.25)
+        body.advance_to()
+        closest = min(closest, math.hypot(body.xy[0], body.xy[1] - 5.0))
+    assert closest >= 1.5 - 1e-9  # never inside the safety distance of the robot in the way
+    assert math.hypot(body.xy[0], body.xy[1] - 10.0) < 1e-6  # and it got round it to its goal
+    body.set_neighbours([])  # told of nobody: the old ones no longer count
+    body.goto(0.0, 0.0, 1.0)
+    for _ in range(80):
+        clock.advance(0.25)
+        body.advance_to()
+    assert math.hypot(body.xy[0], body.xy[1]) < 1e-6  # straight back through where the other stood

@@ -146,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
             rng = np.random.default_rng(np.random.SeedSequence([args.seed, index]))  # its own obstacle draws
             body = KinematicBody(args.robot_id, kind, float(beliefs.berth_xy[0]), float(beliefs.berth_xy[1]),
                                  beliefs.energy_per_m, clock, physics_dt_s=scenario.simulation.physics_dt_s,
-                                 world=scenario.world, sensing_range_m=beliefs.sensing_range_m, rng=rng)
+                                 world=scenario.world, sensing_range_m=beliefs.sensing_range_m, rng=rng,
+                                 safety_distance_m=scenario.simulation.safety_distance_m)
             advance = body.advance_to
             closer = None
         else:

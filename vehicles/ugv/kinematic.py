@@ -17,24 +17,39 @@ from hrt.kinematics import FleetBody, KinematicFleet
 from hrt.world import WorldSpec
 
 
+GHOSTS = 8  # other robots a body keeps clear of (the nearest the world reports)
+_PARKED_M = 1e6  # where an unused ghost row stands: out of everyone's way
+
+
 class KinematicBody(FleetBody):
     """One robot of any kind on the experiment's kinematic model: the fleet's own Body
-    (:class:`hrt.kinematics.FleetBody`) over a one-robot fleet. An observer on it is a drone flown as the
+    (:class:`hrt.kinematics.FleetBody`) over a fleet of its own. An observer on it is a drone flown as the
     experiment flies it (a point at its speed), for missions that do not want JSBSim.
 
     With ``world`` (the map), the map's obstacles are met as the experiment meets them (a Poisson process per
-    metre, each costing time and energy; drawn from ``rng``) and its hazards cost their energy factor."""
+    metre, each costing time and energy; drawn from ``rng``) and its hazards cost their energy factor.
+
+    With ``safety_distance_m``, the fleet's collision reflex keeps it clear of the other robots it is told of
+    (:meth:`set_neighbours`: in a live mission, the nearest robots the world service saw, at their last
+    published positions): they stand in its fleet as rows that never move, so a step that would bring it closer
+    than the safety distance (and closer than it was) is turned aside or not made, as in the experiment. The
+    positions are up to one decision tick old, so the margin is the safety distance less that tick's travel."""
 
     def __init__(self, robot_id: str, kind: RobotKind, x_m: float, y_m: float, energy_per_m: float,
                  clock: Clock, physics_dt_s: float = 0.25, world: WorldSpec | None = None,
-                 sensing_range_m: float = 1.0, rng: np.random.Generator | None = None) -> None:
+                 sensing_range_m: float = 1.0, rng: np.random.Generator | None = None,
+                 safety_distance_m: float = 0.0) -> None:
         if not physics_dt_s > 0:
             raise ValueError(f"physics_dt_s must be > 0, got {physics_dt_s}")
         obstacles = world.obstacles if world is not None else None
         rate = (obstacles.coefficient * obstacles.count / max(sensing_range_m, 1e-9)) if obstacles else 0.0
-        fleet = KinematicFleet([robot_id], [kind], np.array([[x_m, y_m]]), np.array([energy_per_m]),
-                               safety_distance_m=0.0, rng=rng if rng is not None else np.random.default_rng(0),
-                               obstacle_rate_per_m=np.array([rate]),
+        ghosts = GHOSTS if safety_distance_m > 0 else 0
+        xy = np.vstack([[x_m, y_m]] + [[_PARKED_M + 10.0 * k, _PARKED_M] for k in range(ghosts)])
+        fleet = KinematicFleet([robot_id] + [f"{robot_id}-ghost{k}" for k in range(ghosts)], [kind] * (1 + ghosts),
+                               xy, np.array([energy_per_m] + [0.0] * ghosts),
+                               safety_distance_m=safety_distance_m,
+                               rng=rng if rng is not None else np.random.default_rng(0),
+                               obstacle_rate_per_m=np.array([rate] + [0.0] * ghosts),
                                obstacle_time_s=obstacles.tackle_time_s if obstacles else 0.0,
                                obstacle_energy=obstacles.tackle_energy_percent / 100.0 if obstacles else 0.0)
         fleet.now_s = clock.now_s()
@@ -42,6 +57,16 @@ class KinematicBody(FleetBody):
         self.clock = clock
         self.physics_dt_s = float(physics_dt_s)
         self.hazards = world.hazards if world is not None else ()
+        self.ghosts = ghosts
+
+    def set_neighbours(self, xy_m) -> None:
+        """The other robots to keep clear of, nearest first (at most :data:`GHOSTS` are kept)."""
+        for k in range(self.ghosts):
+            if k < len(xy_m):
+                self.fleet.xy[1 + k] = xy_m[k]
+            else:
+                self.fleet.xy[1 + k] = (_PARKED_M + 10.0 * k, _PARKED_M)
+        self.fleet.goal[1:] = self.fleet.xy[1:]
 
     def _energy_factor(self) -> np.ndarray | None:
         if not self.hazards:
@@ -51,7 +76,7 @@ class KinematicBody(FleetBody):
         for h in self.hazards:
             if (x - h.x_m) ** 2 + (y - h.y_m) ** 2 <= h.radius_m ** 2:
                 factor = max(factor, h.energy_factor)
-        return np.array([factor])
+        return np.array([factor] + [1.0] * self.ghosts)
 
     def advance_to(self, t_s: float | None = None) -> None:
         """Step the model up to mission time ``t_s`` (default: the clock's now), in physics steps."""
