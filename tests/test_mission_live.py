@@ -212,8 +212,6 @@ QUERIED = ["world/sense", "world/rule", "world/constants", "world/start", "team/
 
 
 def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_crashes(tmp_path):
-    import json as json_module
-
     import zenoh
 
     mission = f"junk{os.getpid()}"

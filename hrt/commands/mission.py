@@ -15,7 +15,6 @@ mission report and writes ``results.json``, ``mission.log`` and ``mission_map.pn
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 HELP = "run a live mission: world service, drones and robots as processes over Zenoh, with a report at the end"
