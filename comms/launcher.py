@@ -106,9 +106,12 @@ class MissionLauncher:
                 self.router = self.session = open_session(embedded_router_config([self.listen]))
             else:
                 self._start_secured_router()
-            self._spawn("world", self._hrt("world", *self._live(), "--speed", repr(self.speed),
-                                           "--duration", repr(self.duration_s), "--log", str(self.out / "mission.log"),
-                                           "--start-timeout", "60"))
+            world = self._spawn("world", self._hrt("world", *self._live(), "--speed", repr(self.speed),
+                                                   "--duration", repr(self.duration_s), "--log",
+                                                   str(self.out / "mission.log"), "--start-timeout", "120"))
+            # the robots start once the world answers: started together, dozens of processes importing at once
+            # on a small machine can keep the world from answering within a robot's patience
+            self._wait_for_world(world)
             for d in self.drones:
                 self._spawn(f"uav-{d.robot_id}", self._hrt(
                     "uav", "--sysid", str(d.sysid), "--gcs", f"udp:127.0.0.1:{d.companion_port}",
@@ -126,6 +129,21 @@ class MissionLauncher:
         except BaseException:
             self.stop()
             raise
+
+    def _wait_for_world(self, world: Child, timeout_s: float = 120.0) -> None:
+        from comms.live_node import codec
+        from hrt.messages import ConstantsRequest
+
+        request = codec().encode(ConstantsRequest("launcher"), "launcher", 0.0, 0)
+        key = f"hrt/{self.mission}/world/constants"
+        real = WallClock(1.0)
+        deadline = real.now_s() + timeout_s
+        while real.now_s() < deadline:
+            if world.process.poll() is not None:
+                return  # it failed: the caller sees it among the failed children
+            if any(reply.ok is not None for reply in self.session.get(key, payload=request, timeout=1.0)):
+                return
+            real.sleep_until(real.now_s() + 0.2)
 
     def _start_secured_router(self) -> None:
         """The router in a process of its own, checking users and access rules, its refusals logged to a file."""
