@@ -29,8 +29,8 @@ from hrt.body import Body, BodyMode
 from hrt.bus import Bus
 from hrt.clock import Clock
 from hrt import keys
-from hrt.messages import (Awards, Bid, Command, ConflictGroup, Release, RequestStatus, TaskOrder, TeamAssignment,
-                          VictimReport)
+from hrt.messages import (Awards, Bid, Command, ConflictGroup, Release, ReportBatch, RequestStatus, Sighting,
+                          TaskOrder, TeamAssignment, VictimReport)
 from hrt.needs import Beliefs, NeedThresholds
 from hrt.operator import OperatorOrders, targets
 from hrt.tick_engine import TickEngine
@@ -91,6 +91,18 @@ class Sensed:
     xy: np.ndarray
     needs_supply: np.ndarray
     gone: np.ndarray
+
+    @classmethod
+    def of(cls, sighting: Sighting) -> "Sensed":
+        """The arrays of a :class:`hrt.messages.Sighting` (what the world service answered)."""
+        return cls(np.array(sighting.waiting_ids, dtype=int), np.array(sighting.waiting_xy_m, dtype=float).reshape(-1, 2),
+                   np.array(sighting.needs_supply, dtype=bool), np.array(sighting.gone_ids, dtype=int))
+
+
+def report_arrays(report: VictimReport | ReportBatch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A teammates' report as the inbox keeps it: (ids, positions, needs a resource)."""
+    return (np.array(report.victim_ids, dtype=int), np.array(report.xy_m, dtype=float).reshape(-1, 2),
+            np.array(report.needs_supply, dtype=bool))
 
 
 @dataclass

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from hrt import keys
-from hrt.brain import Inbox, Sensed, SeenAll
+from hrt.brain import Inbox, Sensed, SeenAll, report_arrays
 from hrt.bus import Bus
 from hrt.clock import LockstepClock
 from hrt.crew import beliefs_for, brain_for, roster_index
@@ -184,10 +184,7 @@ class LockstepRobot:
         for command in request.commands:
             brain.on_command(command)
         if request.sensed is not None:
-            s = request.sensed
-            brain.inbox.sensed = Sensed(np.array(s.waiting_ids, dtype=int),
-                                        np.array(s.waiting_xy_m, dtype=float).reshape(-1, 2),
-                                        np.array(s.needs_supply, dtype=bool), np.array(s.gone_ids, dtype=int))
+            brain.inbox.sensed = Sensed.of(request.sensed)
         if request.seen_all_waiting is not None:
             n = brain.constants.victim_count
             waiting = np.zeros(n, dtype=bool)
@@ -196,8 +193,7 @@ class LockstepRobot:
             needing[list(request.seen_all_needing)] = True
             brain.inbox.seen_all = SeenAll(waiting, np.array(request.seen_all_xy_m, dtype=float).reshape(-1, 2), needing)
         for r in request.reports:
-            brain.inbox.reports.append((np.array(r.victim_ids, dtype=int), np.array(r.xy_m, dtype=float).reshape(-1, 2),
-                                        np.array(r.needs_supply, dtype=bool)))
+            brain.inbox.reports.append(report_arrays(r))
         if request.conflict is not None:
             brain.inbox.conflict = request.conflict
         ticked = not request.charging or bool(brain.orders.mode)

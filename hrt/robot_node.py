@@ -23,12 +23,11 @@ import logging
 import math
 from typing import Callable
 
-import numpy as np
 import py_trees
 
 from hrt import keys
 from hrt.body import Body, BodyMode
-from hrt.brain import Sensed
+from hrt.brain import Sensed, report_arrays
 from hrt.bus import Bus, typed
 from hrt.clock import Clock
 from hrt.crew import brain_for, roster_index
@@ -105,9 +104,7 @@ class RobotNode:
         if math.hypot(report.sender_xy_m[0] - xy[0], report.sender_xy_m[1] - xy[1]) > report.com_range_m:
             self.reports_out_of_range += 1
             return
-        self.brain.inbox.reports.append((np.array(report.victim_ids, dtype=int),
-                                         np.array(report.xy_m, dtype=float).reshape(-1, 2),
-                                         np.array(report.needs_supply, dtype=bool)))
+        self.brain.inbox.reports.append(report_arrays(report))
 
     def _on_awards(self, key: str, awards: Awards) -> None:
         if not awards_valid(awards, self.brain.constants.victim_count):
@@ -183,9 +180,7 @@ class RobotNode:
                                                         robot_id=self.robot_id))
             if hasattr(self.body, "set_neighbours"):  # a kinematic body's reflex keeps clear of them
                 self.body.set_neighbours(sighting.robots_xy_m)
-            self.brain.inbox.sensed = Sensed(
-                np.array(sighting.waiting_ids, dtype=int), np.array(sighting.waiting_xy_m, dtype=float).reshape(-1, 2),
-                np.array(sighting.needs_supply, dtype=bool), np.array(sighting.gone_ids, dtype=int))
+            self.brain.inbox.sensed = Sensed.of(sighting)
             self.brain.tick()
             self.decisions += 1
         self.flush_acks()

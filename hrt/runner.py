@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from hrt import keys
-from hrt.brain import RobotBrain, Sensed, SeenAll
+from hrt.brain import RobotBrain, Sensed, SeenAll, report_arrays
 from hrt.bus import InMemoryBus
 from hrt.clock import LockstepClock
 from hrt.crew import berths as crew_berths, brain_for, initial_teams
@@ -121,11 +121,7 @@ class Trial:
     def _route_victims(self, key: str, report: VictimReport) -> None:
         _, team, _, sender = key.split("/")
         if sender in self.by_id:
-            self._reports.setdefault(team, []).append((
-                self.by_id[sender],
-                (np.array(report.victim_ids, dtype=int), np.array(report.xy_m, dtype=float).reshape(-1, 2),
-                 np.array(report.needs_supply, dtype=bool)),
-            ))
+            self._reports.setdefault(team, []).append((self.by_id[sender], report_arrays(report)))
 
     def _deliver_reports(self) -> None:
         """A sighting reaches the teammates within the sender's communication range.

@@ -51,6 +51,13 @@ from hrt.world_port import constants_of, sighting_of
 NEIGHBOURS_M = 10.0  # how far around a robot the world names the others (for its collision reflex)
 
 
+def score_of(world: World, rescued_by: dict[str, int] | None = None) -> Score:
+    """The score message of a world (and, when known, who rescued how many)."""
+    return Score(rescued=int(world.rescued), victims=len(world.status), victims_found=int(world.discovered.sum()),
+                 supplies=int(world.supplies), recharges=int(world.recharges),
+                 rescued_by=dict(sorted((rescued_by or {}).items())))
+
+
 def world_of(scenario: Scenario, seed: int) -> World:
     """The ground truth a lockstep trial of ``scenario`` with ``seed`` starts from (the same victims)."""
     world_seed, _ = np.random.SeedSequence(int(seed)).spawn(2)
@@ -136,9 +143,7 @@ class WorldService:
             self.log.close()
 
     def score(self) -> Score:
-        w = self.world
-        return Score(rescued=int(w.rescued), victims=len(w.status), victims_found=int(w.discovered.sum()),
-                     supplies=int(w.supplies), recharges=int(w.recharges), rescued_by=dict(sorted(self.rescued_by.items())))
+        return score_of(self.world, self.rescued_by)
 
     # -- presence -----------------------------------------------------------------------------------------
 

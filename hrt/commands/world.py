@@ -167,8 +167,9 @@ def _run_lockstep(args: argparse.Namespace, scenario, expect: int) -> int:
     from hrt.clock import LockstepClock, WallClock
     from hrt.errors import UserInputError
     from hrt.lockstep_bus import NodeDidNotAnswer, remote_brains, serve_rules
-    from hrt.messages import MissionEnd, MissionStart, Score
+    from hrt.messages import MissionEnd, MissionStart
     from hrt.runner import Trial
+    from hrt.world_service import score_of
 
     stop = StopFlag().install()
     real = WallClock(1.0)
@@ -199,9 +200,7 @@ def _run_lockstep(args: argparse.Namespace, scenario, expect: int) -> int:
         except NodeDidNotAnswer as exc:
             print(f"hrt world: {exc}: the lockstep run stops", file=sys.stderr, flush=True)
             result, reason = trial.result(), f"stopped: {exc}"
-        w = trial.world
-        score = Score(rescued=int(w.rescued), victims=len(w.status), victims_found=int(w.discovered.sum()),
-                      supplies=int(w.supplies), recharges=int(w.recharges))
+        score = score_of(trial.world)
         end = MissionEnd(reason=reason, stamp_s=clock.now_s(), score=score)
         for _ in range(3):
             bus.publish(keys.WORLD_END, end)
