@@ -12,6 +12,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -35,8 +36,10 @@ class Session:
              "--gcs", f"udp:127.0.0.1:{port}", "--listen", "udp:127.0.0.1:0", "--duration", "600",
              "--param", "FS_LINK_HOLD_S=60"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        # MAVProxy writes mav.parm and its telemetry logs into its working directory: a scratch one, not the repo
+        self.scratch = tempfile.TemporaryDirectory(prefix="hrt-mavproxy-")
         self.gcs = subprocess.Popen([mavproxy, f"--master=udpin:127.0.0.1:{port}", "--nowait"],
-                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                    cwd=self.scratch.name, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.out: list[str] = []
         threading.Thread(target=self._read, daemon=True).start()
 
@@ -63,6 +66,7 @@ class Session:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+        self.scratch.cleanup()
 
 
 @pytest.fixture
