@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from itertools import product
 from typing import Callable, Mapping
 
+from hrt.battery_rounds import expected_battery_rounds
 from hrt.capabilities import CAPABILITY_FIELDS, Capability, RobotKind
 
 # The composition search tries every (x, y, z) with x + y + z = N: (N+1)(N+2)/2 teams, about 0.6 s at N = 300.
@@ -455,7 +456,9 @@ def rescue_mission_problem(
 # has an endurance: joules per metre travelled, the pack (its capability's energy_j) and a recharge time. Every
 # robot of a team travels each round trip (2l) and gets past each obstacle the team meets, so a robot of kind K
 # spends E_K = 2l e_K + 2 X e_c a round. A team starts a round only when every member can finish it; otherwise all
-# of it recharges first (the longest recharge of its kinds), and those seconds are rounds lost.
+# of it recharges first (the longest recharge of its kinds), and those seconds are rounds lost. The expectation of
+# that process is computed exactly by :mod:`hrt.battery_rounds` (not at the mean round: the rounds finished by
+# t_n are a floor of random sums).
 
 
 @dataclass(frozen=True, slots=True)
@@ -466,39 +469,24 @@ class Endurance:
 
 @dataclass(frozen=True, slots=True)
 class EnduranceExpectation:
-    """A team's rounds, rescued victims and energy when its batteries count (closed forms at the mean round)."""
+    """A team's expected rounds, rescued victims and energy when its batteries count."""
 
     lam_s: float
-    rounds_per_charge: int  # rounds a full team can do before one member must recharge (0: not even one)
+    rounds_per_charge: int  # rounds a full team can do at the mean round before a member must recharge (0: none)
     recharge_s: float
-    rounds: float
-    recharges: float
+    rounds: float  # E[rounds finished by t_n]
+    recharges: float  # E[recharges followed by a finished round]
     rescued_per_round: float
     utility: float
-    energy_j: float  # per round, per robot, per kind: rounds x sum_K n_K E_K + utility x e_r
+    energy_j: float  # per round, per robot, per kind: sum over the rounds of sum_K n_K E_K, + utility x e_r
     travel_energy_j: float  # of that, the travel part (what the paper's e_t stands for, once per mission)
+    obstacles: float = 0.0  # E[obstacles met on one leg, summed over the finished rounds]
+    paper_energy_j: float = 0.0  # the paper's accounting (eng_cso): e_t + 2 lambda_X e_c once, + utility x e_r
 
 
 def robot_round_energy_j(mission: Mission, endurance: Endurance, encounters_per_leg: float) -> float:
     """E[E_K] = 2l e_K + 2 lambda_X e_c: what one robot of a kind spends on an average round."""
     return 2 * mission.l_m * endurance.energy_per_m_j + 2 * encounters_per_leg * mission.e_c_j
-
-
-def rounds_with_recharges(t_n_s: float, round_s: float, per_charge: int, recharge_s: float) -> tuple[float, float]:
-    """(rounds, recharges) finished by t_n: ``per_charge`` rounds of ``round_s`` on the full pack of t = 0, then
-    (recharge, ``per_charge`` rounds) again and again. A recharge counts when a finished round follows it. Exact
-    when every round takes ``round_s`` (no obstacles); otherwise the Monte Carlo is the reference."""
-    if per_charge < 1:
-        return 0.0, 0.0
-    charge_s = per_charge * round_s
-    if t_n_s <= charge_s:
-        return float(math.floor(t_n_s / round_s)), 0.0
-    cycle = recharge_s + charge_s
-    after = t_n_s - charge_s
-    full = math.floor(after / cycle)
-    rest = after - full * cycle
-    partial = min(per_charge, max(0, math.floor((rest - recharge_s) / round_s)))
-    return float(per_charge * (1 + full) + partial), float(full + (partial > 0))
 
 
 def with_endurance(
@@ -507,18 +495,26 @@ def with_endurance(
     endurance: Mapping[RobotKind, Endurance],
     counts: Mapping[RobotKind, int],
 ) -> EnduranceExpectation:
-    """The composition's closed forms (slowest speed, pooled sensing) with each member's battery counted."""
+    """The composition's round model (slowest speed, pooled sensing) with each member's battery counted.
+
+    Rounds, recharges and obstacles are the exact expectations of :func:`hrt.battery_rounds.expected_battery_rounds`;
+    the energy is linear in them: ``E[rounds] sum_K n_K 2l e_K + 2 e_c (sum_K n_K) E[obstacles] + E[U] e_r``.
+    """
     paper = composition_expectation(mission, robots, counts)
     present = [kind for kind, count in counts.items() if count > 0]
     need = {kind: robot_round_energy_j(mission, endurance[kind], paper.encounters_per_leg) for kind in present}
     per_charge = min(math.floor(robots[kind].energy_j / need[kind]) if need[kind] > 0 else 10**9 for kind in present)
     recharge_s = max(endurance[kind].recharge_time_s for kind in present)
-    rounds, recharges = rounds_with_recharges(mission.t_n_s, paper.lam_s + TACKLING_TIME_S, per_charge, recharge_s)
-    utility = rounds * paper.rescued_per_round
-    travel = rounds * sum(counts[k] * 2 * mission.l_m * endurance[k].energy_per_m_j for k in present)
-    energy = rounds * sum(counts[k] * need[k] for k in present) + utility * mission.e_r_j
-    return EnduranceExpectation(paper.lam_s, per_charge, recharge_s, rounds, recharges, paper.rescued_per_round,
-                                utility, energy, travel)
+    travel_k = {k: 2 * mission.l_m * endurance[k].energy_per_m_j for k in present}
+    exact = expected_battery_rounds(paper.travel_s + TACKLING_TIME_S, 2 * mission.t_c_s, paper.encounters_per_leg,
+                                    mission.t_n_s, recharge_s, [robots[k].energy_j for k in present],
+                                    [travel_k[k] for k in present], mission.e_c_j)
+    utility = exact.rounds * paper.rescued_per_round
+    travel = exact.rounds * sum(counts[k] * travel_k[k] for k in present)
+    energy = travel + 2 * mission.e_c_j * sum(counts[k] for k in present) * exact.obstacles + utility * mission.e_r_j
+    paper_energy = mission.e_t_j + 2 * paper.encounters_per_leg * mission.e_c_j + utility * mission.e_r_j
+    return EnduranceExpectation(paper.lam_s, per_charge, recharge_s, exact.rounds, exact.recharges,
+                                paper.rescued_per_round, utility, energy, travel, exact.obstacles, paper_energy)
 
 
 # Every labelled result of Section IV and the function that implements it (docs/theory.md has the formulas).

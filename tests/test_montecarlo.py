@@ -140,14 +140,13 @@ def test_too_few_samples_are_refused():
         montecarlo.simulate(RoundModel(1.0, 1.0, 1.0, 10.0), 1, montecarlo.stream(1, "t", 0))
 
 
-def test_the_monte_carlo_with_batteries_is_the_closed_form_where_rounds_are_deterministic():
-    from hrt import theory
-
-    # no obstacles: each round 20 + 1 s, 4 rounds to a charge of 9 kJ (2 kJ a round), 50 s to recharge
+def test_the_monte_carlo_with_batteries_counts_by_hand_where_rounds_are_deterministic():
+    # no obstacles: each round 20 + 1 s, 4 rounds to a charge of 9 kJ (2 kJ a round), 50 s to recharge:
+    # rounds end at 21..84, (recharge) 155..218, 289..352, 423..486, 557, 578, 599: 19 rounds, 4 recharges
     model = RoundModel(travel_s=20.0, t_c_s=3.0, encounters_per_leg=0.0, t_n_s=600.0)
     drawn = montecarlo.simulate_with_recharges(model, [(3, 9000.0, 2000.0)], 50.0, 50.0, 3.0, 0.0, 2.0, 20,
                                                montecarlo.stream(1, "e", 0))
-    rounds, recharges = theory.rounds_with_recharges(600.0, 21.0, 4, 50.0)
+    rounds, recharges = 19, 4
     assert (drawn.rounds == rounds).all() and (drawn.recharges == recharges).all()
     assert drawn.energy_j == pytest.approx(np.full(20, rounds * 3 * 2000 + rounds * 3 * 2.0))
 

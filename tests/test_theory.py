@@ -312,33 +312,35 @@ def test_every_labelled_result_of_section_iv_has_a_function():
 # --- endurance: the basic need in the round model ---------------------------------------------------------------
 
 
-@pytest.mark.parametrize("t_n, expected", [
-    (100.0, (9.0, 2.0)),  # 3 rounds (0-30), recharge, 3 (35-65), recharge, 3 (70-100)
-    (45.0, (4.0, 1.0)),  # 3 rounds, recharge 30-35, one round 35-45
-    (44.0, (3.0, 0.0)),  # the round after the recharge is not finished: nor is the recharge counted
-    (25.0, (2.0, 0.0)),  # never needs the charger
-])
-def test_rounds_with_recharges_count_the_lost_time(t_n, expected):
-    assert theory.rounds_with_recharges(t_n, 10.0, 3, 5.0) == expected
-    assert theory.rounds_with_recharges(t_n, 10.0, 0, 5.0) == (0.0, 0.0)  # a round longer than a full pack
-
-
 def test_with_endurance_charges_each_robot_its_own_travel_and_loses_rounds_to_recharging():
-    # three observers with a 9 kJ pack, 10 J/m, 50 s to recharge. lambda = 200/10 + 2*3*2*10/300 = 20.4 s;
-    # each robot spends 2*100*10 + 2*(2*10/300)*50 = 2006.67 J a round: 4 rounds a charge (8026.7 J).
-    # Rounds of 21.4 s: 4 (85.6 s), then cycles of 50 + 85.6 s: 3 whole ones by 492.4 s, then 50 s of recharge
-    # and 2 more rounds by 585.2 s: 18 rounds, 4 recharges, 18 * 3 = 54 victims.
+    # three observers with a 9 kJ pack, 10 J/m, 50 s to recharge, no obstacles (hrt.battery_rounds and
+    # tests/test_battery_rounds.py have the random case). lambda = 200/10 = 20 s; each robot spends
+    # 2*100*10 = 2000 J a round: 4 rounds a charge. Rounds of 21 s: 4 (by 84 s), then cycles of 50 + 84 s: 4 whole
+    # ones by 620 s would pass 600, so 3 by 486 s, then 50 s of recharge and 3 more rounds by 599 s:
+    # 4 + 12 + 3 = 19 rounds, 4 recharges, 19 * 3 = 57 victims.
     small = dataclasses.replace(OBSERVER, energy_j=9000.0)
+    quiet = dataclasses.replace(MISSION, n_obstacles=0)
     endurance = {RobotKind.OBSERVER: theory.Endurance(energy_per_m_j=10.0, recharge_time_s=50.0)}
-    team = theory.with_endurance(MISSION, {RobotKind.OBSERVER: small}, endurance, {RobotKind.OBSERVER: 3})
-    need = 2000 + 2 * (20 / 300) * 50
+    team = theory.with_endurance(quiet, {RobotKind.OBSERVER: small}, endurance, {RobotKind.OBSERVER: 3})
     assert team.rounds_per_charge == 4 and team.recharge_s == 50.0
-    assert (team.rounds, team.recharges) == (18.0, 4.0)
-    assert team.utility == 54.0
-    assert team.energy_j == pytest.approx(18 * 3 * need + 54 * 2.0)
-    assert team.travel_energy_j == pytest.approx(18 * 3 * 2000)
-    # without the battery limit the paper's rounds: 600 R(20.4) = 29.4
-    assert theory.homogeneous(MISSION, OBSERVER, 1).rounds == pytest.approx(600 * R(20.4))
+    assert (team.rounds, team.recharges) == pytest.approx((19.0, 4.0), abs=1e-12)
+    assert team.utility == pytest.approx(57.0)
+    assert team.energy_j == pytest.approx(19 * 3 * 2000 + 57 * 2.0)
+    assert team.travel_energy_j == pytest.approx(19 * 3 * 2000)
+    assert team.paper_energy_j == pytest.approx(1000 + 0 + 57 * 2.0)  # e_t once, no obstacles, e_r per victim
+    # without the battery limit the paper's rounds: 600 R(20) = 30
+    assert theory.homogeneous(quiet, OBSERVER, 1).rounds == pytest.approx(600 * R(20.0))
+
+
+def test_with_endurance_a_mean_round_that_fits_is_not_a_round_that_is_finished():
+    # three observers with obstacles: lambda_X = 2*10/300 per leg, rounds of 21 s + 6 s per obstacle met.
+    # At the mean round (21.4 s) 28 rounds end by 600 s, 0.8 s before; so many missions that meet more
+    # obstacles than average finish 27 or fewer: the expectation is below 28 (and above 27 - 1: a mission meets
+    # about 1.9 obstacles, 11 s).
+    endurance = {RobotKind.OBSERVER: theory.Endurance(energy_per_m_j=10.0, recharge_time_s=50.0)}
+    team = theory.with_endurance(MISSION, {RobotKind.OBSERVER: OBSERVER}, endurance, {RobotKind.OBSERVER: 3})
+    assert team.rounds_per_charge > 28 and team.recharges == 0
+    assert 26.0 < team.rounds < 28.0
 
 
 def test_a_per_round_requirement_changes_the_best_composition_of_the_default_profile():

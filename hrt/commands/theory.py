@@ -120,6 +120,7 @@ class EnduranceRow(msgspec.Struct):
     utility: EstimateRow
     energy_j: EstimateRow
     rounds_without_batteries: float
+    energy_paper_accounting_j: EstimateRow
 
 
 class MonteCarloReport(msgspec.Struct):
@@ -276,7 +277,7 @@ def _estimate(estimate: montecarlo.Estimate, closed_form: float) -> EstimateRow:
 
 
 def _endurance_rows(profile: Profile, teams, samples: int, seed: int) -> list[EnduranceRow]:
-    """Each team with its batteries: the closed form (theory.with_endurance) beside a Monte Carlo of it."""
+    """Each team with its batteries: the exact expectation (theory.with_endurance) beside a Monte Carlo of it."""
     mission, rows = profile.mission, []
     for index, (label, (members, _)) in enumerate(teams.items()):
         counts = {kind: members.get(kind, 0) for kind in (C, S, O)}
@@ -297,6 +298,7 @@ def _endurance_rows(profile: Profile, teams, samples: int, seed: int) -> list[En
             _estimate(montecarlo.Estimate.of(drawn.rounds * closed.rescued_per_round), closed.utility),
             _estimate(montecarlo.Estimate.of(drawn.energy_j), closed.energy_j),
             paper.rounds,
+            _estimate(montecarlo.Estimate.of(drawn.paper_energy_j), closed.paper_energy_j),
         ))
     return rows
 
@@ -457,7 +459,7 @@ def _render(report: TheoryReport) -> None:
     comp = report.composition_with_endurance
     if comp is not None and comp.best is not None:
         b = comp.best
-        console.print(f"best composition when batteries count ([endurance]): [bold]{b.carriers} carriers, {b.suppliers} "
+        console.print(f"best composition when batteries count (\\[endurance]): [bold]{b.carriers} carriers, {b.suppliers} "
                       f"suppliers, {b.observers} observers[/bold] — E[U] = {_g(b.utility)} victims in {_g(b.rounds)} "
                       f"rounds, E[E] = {_g(b.energy_j / 1000)} kJ (per round, per robot of each kind)")
     elif comp is not None:
@@ -465,16 +467,19 @@ def _render(report: TheoryReport) -> None:
 
     mc = report.monte_carlo
     if mc.endurance:
-        table = Table(title="Teams with their batteries ([endurance]): closed form at the mean round beside a Monte Carlo",
-                      caption="rounds lost to recharging; energy per round, per robot of each kind (e_t per robot, not "
-                              "one UGV's trip for the team)")
+        table = Table(title="Teams with their batteries (\\[endurance]): the expectation beside a Monte Carlo",
+                      caption="rounds lost to recharging; rounds/charge at the mean round. Energy per round, per robot "
+                              "of each kind (e_t per robot, not one UGV's trip for the team); the paper's accounting "
+                              "charges e_t and the obstacles once")
         for name in ("team", "rounds/charge", "rounds MC", "closed", "no batteries", "recharges MC", "closed ",
-                     "E[E] MC kJ", "closed kJ"):
+                     "E[E] MC kJ", "closed kJ", "paper's acc. MC kJ", "closed  kJ"):
             table.add_column(name, justify="right")
         for row in mc.endurance:
             table.add_row(row.label, str(row.rounds_per_charge), _pm(row.rounds.mc, row.rounds.ci_high),
                           _g(row.rounds.paper), _g(row.rounds_without_batteries), _g(row.recharges.mc, 3),
-                          _g(row.recharges.paper), _g(row.energy_j.mc / 1000), _g(row.energy_j.paper / 1000))
+                          _g(row.recharges.paper), _g(row.energy_j.mc / 1000), _g(row.energy_j.paper / 1000),
+                          _pm(row.energy_paper_accounting_j.mc / 1000, row.energy_paper_accounting_j.ci_high / 1000),
+                          _g(row.energy_paper_accounting_j.paper / 1000))
         console.print(table)
     table = Table(title=f"Monte Carlo of the teams: {mc.samples} missions each, seed {mc.seed}, mean ± 95 % CI",
                   caption="MC energy charges e_t and obstacles every round; the paper's formula charges them once")
