@@ -5,8 +5,11 @@ A robot's needs, lowest (most urgent) first: safety (avoid collisions, keep peop
 group's utility) and learning (improve itself). A lower need that is not met preempts every need above it;
 this is the order in which the behaviour tree's branches are tried.
 
-Everything here is a pure function of the beliefs passed in, so the behaviour tree, the needs arbiter and
-the tests read the same rules.
+Everything here is a pure function of the beliefs passed in. What the simulation uses: ``basic_met`` (the
+behaviour tree's "Energy low?" condition, :mod:`hrt.behaviours.basic`), ``energy_sufficient`` (its rule, on
+numbers) and ``needs_levels`` (what a live robot publishes in its state). Which
+need drives a robot is the tree's own choice (its needs selector, :mod:`hrt.tree`; ``RobotBrain.active_need``
+reports it): safety there is a negotiation in a conflict group, not a distance, so it has no rule here.
 """
 
 from __future__ import annotations
@@ -63,10 +66,6 @@ class Beliefs:
     energy_needed_fraction: float = 0.0
 
 
-def safety_met(beliefs: Beliefs, thresholds: NeedThresholds) -> bool:
-    return beliefs.nearest_agent_m >= thresholds.safety_distance_m
-
-
 def basic_met(beliefs: Beliefs, thresholds: NeedThresholds) -> bool:
     return energy_sufficient(beliefs.energy_fraction, beliefs.energy_needed_fraction, beliefs.charging, thresholds)
 
@@ -80,35 +79,10 @@ def energy_sufficient(
     return energy_fraction - energy_needed_fraction >= thresholds.recharge_below
 
 
-def capability_met(beliefs: Beliefs) -> bool:
-    return beliefs.has_task
-
-
-def teaming_met(beliefs: Beliefs) -> bool:
-    return beliefs.in_team
-
-
-def unmet_needs(beliefs: Beliefs, thresholds: NeedThresholds = NeedThresholds()) -> list[Need]:
-    """All needs that are not met, most urgent first. Learning is never "unmet": it is what is left."""
-    checks = (
-        (Need.SAFETY, safety_met(beliefs, thresholds)),
-        (Need.BASIC, basic_met(beliefs, thresholds)),
-        (Need.CAPABILITY, capability_met(beliefs)),
-        (Need.TEAMING, teaming_met(beliefs)),
-    )
-    return [need for need, met in checks if not met]
-
-
-def dominant_need(beliefs: Beliefs, thresholds: NeedThresholds = NeedThresholds()) -> Need:
-    """The need that drives behaviour now: the most urgent unmet one, else learning."""
-    unmet = unmet_needs(beliefs, thresholds)
-    return unmet[0] if unmet else Need.LEARNING
-
-
 def needs_levels(beliefs: Beliefs, thresholds: NeedThresholds = NeedThresholds()) -> dict[str, float]:
     """Satisfaction of each need in [0, 1], for telemetry and the console (1 is fully met)."""
     if math.isnan(beliefs.nearest_agent_m):
-        safety = 0.0  # an unknown distance is not a safe one (safety_met says unmet too)
+        safety = 0.0  # an unknown distance is not a safe one
     elif thresholds.safety_distance_m > 0:
         safety = min(1.0, beliefs.nearest_agent_m / thresholds.safety_distance_m)
     else:

@@ -1,21 +1,12 @@
-"""The needs hierarchy: which needs are unmet, which one drives behaviour, and the levels shown to people."""
+"""The needs hierarchy as the simulation uses it: the order of the behaviour tree's needs, the basic need that
+its "Energy low?" condition reads, and the levels a live robot publishes."""
 
 import math
 
 import pytest
 
-from hrt.needs import (
-    Beliefs,
-    Need,
-    NeedThresholds,
-    basic_met,
-    capability_met,
-    dominant_need,
-    needs_levels,
-    safety_met,
-    teaming_met,
-    unmet_needs,
-)
+from hrt.needs import Beliefs, Need, NeedThresholds, basic_met, needs_levels
+from hrt.tree import build_needs_tree
 
 CONTENT = dict(nearest_agent_m=math.inf, energy_fraction=0.9, charging=False, has_task=True, in_team=True)
 
@@ -29,39 +20,20 @@ def test_needs_are_ordered_from_safety_to_learning():
     assert Need.SAFETY < Need.BASIC < Need.CAPABILITY < Need.TEAMING < Need.LEARNING
 
 
-def test_a_robot_with_everything_met_is_free_to_learn():
-    assert unmet_needs(beliefs()) == []
-    assert dominant_need(beliefs()) is Need.LEARNING
+def test_the_trees_needs_selector_tries_the_needs_in_that_order():
+    # the branches of Fig. 2 under the needs selector, most urgent first; teaming sits inside capability
+    needs = build_needs_tree().children[1]
+    names = [child.name for child in needs.children]
+    assert names.index("Safety") < names.index("Basic needs") < names.index("Capability")
+    capability = needs.children[names.index("Capability")]
+    assert "Teaming" in [child.name for child in capability.children]
 
 
-@pytest.mark.parametrize(
-    "changes, expected",
-    [
-        ({"nearest_agent_m": 1.0}, [Need.SAFETY]),
-        ({"energy_fraction": 0.2}, [Need.BASIC]),
-        ({"has_task": False}, [Need.CAPABILITY]),
-        ({"in_team": False}, [Need.TEAMING]),
-        ({"nearest_agent_m": 0.5, "energy_fraction": 0.1, "has_task": False, "in_team": False},
-         [Need.SAFETY, Need.BASIC, Need.CAPABILITY, Need.TEAMING]),
-        ({"energy_fraction": 0.1, "in_team": False}, [Need.BASIC, Need.TEAMING]),
-    ],
-)
-def test_unmet_needs_most_urgent_first(changes, expected):
-    assert unmet_needs(beliefs(**changes)) == expected
-    assert dominant_need(beliefs(**changes)) is expected[0]
-
-
-def test_a_lower_need_preempts_every_need_above_it():
-    # Out of energy and without a team: recharging comes first; close to someone: safety before both.
-    assert dominant_need(beliefs(energy_fraction=0.05, in_team=False)) is Need.BASIC
-    assert dominant_need(beliefs(nearest_agent_m=0.3, energy_fraction=0.05, in_team=False)) is Need.SAFETY
-
-
-def test_safety_distance_is_inclusive():
+def test_the_safety_level_is_full_from_the_safety_distance_on():
     thresholds = NeedThresholds(safety_distance_m=2.0)
-    assert safety_met(beliefs(nearest_agent_m=2.0), thresholds)
-    assert not safety_met(beliefs(nearest_agent_m=1.999), thresholds)
-    assert safety_met(beliefs(nearest_agent_m=math.inf), thresholds)
+    assert needs_levels(beliefs(nearest_agent_m=2.0), thresholds)["safety"] == 1.0
+    assert needs_levels(beliefs(nearest_agent_m=1.5), thresholds)["safety"] == pytest.approx(0.75)
+    assert needs_levels(beliefs(nearest_agent_m=math.inf), thresholds)["safety"] == 1.0
 
 
 def test_the_recharge_threshold_is_the_papers_thirty_percent():
@@ -77,12 +49,12 @@ def test_a_charging_robot_stays_until_full():
     assert basic_met(beliefs(energy_fraction=0.5, charging=False), thresholds)
     assert not basic_met(beliefs(energy_fraction=0.5, charging=True), thresholds)
     assert basic_met(beliefs(energy_fraction=0.95, charging=True), thresholds)
-    assert unmet_needs(beliefs(energy_fraction=0.5, charging=True), thresholds) == [Need.BASIC]
 
 
-def test_capability_and_teaming_follow_the_beliefs():
-    assert capability_met(beliefs(has_task=True)) and not capability_met(beliefs(has_task=False))
-    assert teaming_met(beliefs(in_team=True)) and not teaming_met(beliefs(in_team=False))
+def test_the_basic_need_keeps_the_energy_of_the_next_task():
+    # 60 % left, a round that needs 35 %: it would come back with 25 %, below the 30 % threshold
+    assert not basic_met(beliefs(energy_fraction=0.6, energy_needed_fraction=0.35), NeedThresholds())
+    assert basic_met(beliefs(energy_fraction=0.6, energy_needed_fraction=0.25), NeedThresholds())
 
 
 def test_levels_are_fractions_of_met():
@@ -100,12 +72,10 @@ def test_levels_are_clamped_to_zero_and_one():
 def test_a_zero_safety_distance_is_always_safe():
     thresholds = NeedThresholds(safety_distance_m=0.0)
     assert needs_levels(beliefs(nearest_agent_m=0.0), thresholds)["safety"] == 1.0
-    assert safety_met(beliefs(nearest_agent_m=0.0), thresholds)
 
 
-def test_an_unknown_distance_is_reported_as_unsafe_in_the_levels_too():
+def test_an_unknown_distance_is_reported_as_unsafe():
     b = beliefs(nearest_agent_m=float("nan"), energy_fraction=0.9, has_task=True, in_team=True)
-    assert not safety_met(b, NeedThresholds())
     assert needs_levels(b)["safety"] == 0.0
 
 
