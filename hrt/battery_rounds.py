@@ -158,6 +158,11 @@ def expected_battery_rounds(
                 continue
             h = np.einsum("sx,axv->asv", g, to_v[ends])
             h = np.where(s0[None, :, None] + k[None, None, :] <= last[ends][:, None, None], h, 0.0)
+            mass = (h.sum(axis=1) * over[ends].sum(axis=2)).sum(axis=1)  # of each new cycle start
+            keep = mass > _DROP
+            if not keep.any():
+                continue
+            ends, h = ends[keep], h[keep]
             skewed = np.where(shift[None] >= 0, h[:, np.clip(shift, 0, s_max), k[None, :]], 0.0)
             nxt = skewed @ over[ends]  # [a, s0 + v, w]
             for i, a in enumerate(ends + 1):
