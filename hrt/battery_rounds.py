@@ -9,7 +9,7 @@ finished by ``t_n`` count. This is what :func:`hrt.montecarlo.simulate_with_rech
 
 Taking every round at its mean (``floor(t_n / E[T+1])`` rounds, ``floor(pack / E[need])`` on a charge) is
 not the expectation of that process: the count of finished rounds is a floor of random sums, and its mean is
-not the floor of the mean (six suppliers of the default profile: 10 rounds at the mean round, 9.51 expected).
+not the floor of the mean (six suppliers of the default profile: 10 rounds at the mean round, 9.52 expected).
 The expectation is computed here instead, by these facts:
 
 * a cycle is the rounds on one charge. With ``s_j`` the obstacles of the first ``j`` rounds of a cycle, the
@@ -23,7 +23,8 @@ The expectation is computed here instead, by these facts:
   Poisson transition weights. Cycles that cannot finish a round by ``t_n`` are dropped.
 
 Sums are over Poisson probabilities truncated where their tails fall below :data:`TAIL`, and cycle starts less
-likely than 1e-15 are dropped: what is left out is below 1e-12 of a round.
+likely than 1e-15 are dropped: what is left out is at most that probability times the rounds that fit in t_n,
+far below any Monte Carlo's resolution (tests/test_battery_rounds.py: a brute-force recursion agrees to 1e-9).
 """
 
 from __future__ import annotations

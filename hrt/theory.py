@@ -33,7 +33,7 @@ from hrt.battery_rounds import expected_battery_rounds
 from hrt.capabilities import CAPABILITY_FIELDS, Capability, RobotKind
 
 # The composition search tries every (x, y, z) with x + y + z = N: (N+1)(N+2)/2 teams, about 0.6 s at N = 300;
-# with batteries (each team's exact expectation, hrt.battery_rounds) about 0.6 ms a team, 30 s at N = 300.
+# with batteries (each team's exact expectation, hrt.battery_rounds) about 0.6 ms a team, so about 30 s at N = 300.
 MAX_TEAM_SIZE = 300
 
 # The rescue at the site takes "one unit time" (paper, before label time2). Times are in seconds, so: 1 s.
