@@ -57,7 +57,8 @@ STATE_DIR_ENV = "HRT_STATE_DIR"
 
 # what robots and the world put (keys relative to hrt/<mission>/); everything but robot/*/cmd
 NON_OPERATOR_PUT_KEYS: tuple[str, ...] = (
-    "robot/*/state", "robot/*/tree", "robot/*/ack", "team/**", "world/**", "human/**", "log",
+    "robot/*/state", "robot/*/tree", "robot/*/ack", "robot/*/task", "robot/*/fault", "team/**", "world/**",
+    "human/**", "log",
 )
 _EVERYONE_MESSAGES = ("declare_subscriber", "declare_queryable", "query", "reply", "liveliness_token",
                       "declare_liveliness_subscriber", "liveliness_query")

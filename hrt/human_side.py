@@ -27,14 +27,35 @@ from typing import Callable
 import numpy as np
 
 from hrt import keys
-from hrt.arbiter import HUMAN_REQUEST, HUMAN_SAFETY, Arbiter, Decision, RobotTable, Task
+from hrt.arbiter import (HUMAN_REQUEST, HUMAN_SAFETY, Arbiter, Decision, MissionModel, RobotTable, Task,
+                         capabilities_of)
 from hrt.bus import Bus
 from hrt.clock import Clock
 from hrt.humans import HumanCrew
 from hrt.messages import ArbiterRecord, HumanRequest, MissionEvent, RequestStatus, TeamAssignment
 from hrt.mission_script import Close, RequestTimes
 from hrt.scenario import Scenario, request_refusal
+from hrt.team_formation import Candidate
 from hrt.world import VictimStatus, World
+
+
+def arbiter_for(scenario: Scenario, recharge_below: float) -> Arbiter:
+    """The needs arbiter of a scenario: the paper's model of its map, every robot of its roster from its berth."""
+    from hrt.crew import berths
+
+    world_spec = scenario.world
+    obstacles = world_spec.obstacles
+    shelter, _ = berths(scenario)
+    candidates = [Candidate(rid, kind, scenario.robots.kind(kind).sensing_range_m, float(shelter[i, 0]),
+                            float(shelter[i, 1])) for i, (rid, kind) in enumerate(scenario.roster())]
+    return Arbiter(
+        MissionModel(n_obstacles=obstacles.count, c_m=obstacles.coefficient, t_c_s=obstacles.tackle_time_s,
+                     e_c_fraction=obstacles.tackle_energy_percent / 100.0,
+                     charger_xy=(world_spec.charger.x_m, world_spec.charger.y_m),
+                     shelter_xy=(world_spec.shelter.x_m, world_spec.shelter.y_m),
+                     rescue_area=world_spec.rescue_area, duration_s=scenario.simulation.duration_s,
+                     cooperative=scenario.cooperative),
+        candidates, capabilities_of(scenario), recharge_below=recharge_below)
 
 
 @dataclass

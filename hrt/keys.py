@@ -13,6 +13,7 @@ key                             what                                        who 
 ``robot/<id>/ack``              accepted / rejected / done                  each robot
 ``robot/<id>/step``             lockstep: one decision tick (query)         each robot answers
 ``robot/<id>/task``             a task for a person (or withdrawn)          the needs arbiter
+``robot/<id>/fault``            a scripted fault played live                the world service
 ``team/<team>/victims/<id>``    victims a robot newly sensed                robots
 ``team/<team>/bid``             task bids                                   robots
 ``team/<team>/awards``          auction results                             the team's market
@@ -78,6 +79,10 @@ def robot_step(robot_id: str) -> str:
 
 def robot_task(robot_id: str) -> str:
     return f"robot/{robot_id}/task"
+
+
+def robot_fault(robot_id: str) -> str:
+    return f"robot/{robot_id}/fault"
 
 
 ALL_STATES = "robot/*/state"

@@ -162,9 +162,12 @@ class Sighting(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     needs_supply: tuple[bool, ...]
     gone_ids: tuple[int, ...]
     robots_xy_m: tuple[tuple[float, float], ...] = ()  # other robots near it, nearest first (last known places)
+    # people near it (and the one its task is for, wherever they are), nearest first: what it keeps safe
+    people_ids: tuple[str, ...] = ()
+    people_xy_m: tuple[tuple[float, float], ...] = ()  # same order as people_ids
 
 
-Rule = Literal["pick_up", "supply", "drop_off", "restock", "recharge"]
+Rule = Literal["pick_up", "supply", "drop_off", "restock", "recharge", "hand_over"]
 
 
 class RuleRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -179,6 +182,8 @@ class RuleRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     load: int = 0
     capacity: int = 0
     resources_left: int = 0
+    human_id: str = ""  # hand_over: to whom
+    units: int = 0  # hand_over: how many units of resource
 
 
 class RuleReply(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -367,6 +372,20 @@ class RobotState(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     award: int | None
     rounds: int
     needs: dict[str, float] = {}
+    resources_left: int = 0  # units of resource on board (a supplier's)
+
+
+class RobotFault(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A scripted fault the world service plays on a live robot (``robot/<id>/fault``): ``fail`` (it stops for
+    good), ``drain`` (its battery is left at ``energy_fraction``), ``link`` (its team radio is down for
+    ``duration_s``; 0: for good)."""
+
+    SCHEMA: ClassVar[str] = "hrt.robot_fault/1"
+    robot_id: str
+    kind: Literal["fail", "drain", "link"]
+    energy_fraction: float = 0.1
+    duration_s: float = 0.0
+    stamp_s: float = 0.0
 
 
 class TreeSnapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -490,7 +509,7 @@ MESSAGE_TYPES: tuple[type[msgspec.Struct], ...] = (
     ConflictGroup, Conflicts, VictimReport, Bid, Release, Awards, TeamAssignment, MissionConstants,
     ConstantsRequest, SenseRequest, Sighting, RuleRequest, RuleReply, Score, MissionEvent, MissionStart,
     MissionEnd, Tick, TickDone, StepInput, StepOutput,
-    Command, Ack, RobotState, TreeSnapshot,
+    Command, Ack, RobotState, RobotFault, TreeSnapshot,
     HumanRequest, RequestStatus, HumanState, TaskOrder, ArbiterRecord,
 )
 

@@ -189,20 +189,30 @@ def _mode_at(changes: list[tuple[float, str]], t_s: float) -> str:
     return mode
 
 
-def check(assertion: Assertion, outcome: Outcome) -> Verdict:
+def check(assertion: Assertion, outcome: Outcome, tolerance_s: float = 0.0) -> Verdict:
+    """The verdict on one assertion. ``tolerance_s`` is a live mission's (0 in the lockstep runner, where times are
+    exact): a robot counts as paused at ``at_s`` if it reported being paused at some time in
+    [``at_s``, ``at_s + tolerance_s``], and as resumed by ``resumed_by_s`` if it reported so by
+    ``resumed_by_s + tolerance_s``; a request counts as served in time if within ``within_s + tolerance_s``."""
     text = str(assertion)
     if isinstance(assertion, RescuedAtLeast):
         return Verdict(text, outcome.rescued >= assertion.count, f"rescued {outcome.rescued} by {outcome.duration_s:g} s")
     if isinstance(assertion, Paused):
         changes = outcome.modes.get(assertion.robot, [])
+        paused_s = assertion.at_s
         if _mode_at(changes, assertion.at_s) != "paused":
-            return Verdict(text, False, f"at {assertion.at_s:g} s its operator mode was "
-                                        f"{_mode_at(changes, assertion.at_s) or 'none'!r}")
-        resumed = next((t for t, m in changes if t > assertion.at_s and m != "paused"), None)
-        if resumed is None or resumed > assertion.resumed_by_s + 1e-9:
+            late = next((t for t, m in changes if assertion.at_s < t <= assertion.at_s + tolerance_s + 1e-9
+                         and m == "paused"), None)
+            if late is None:
+                return Verdict(text, False, f"at {assertion.at_s:g} s its operator mode was "
+                                            f"{_mode_at(changes, assertion.at_s) or 'none'!r}"
+                               + (f" (and not paused within {tolerance_s:g} s after)" if tolerance_s else ""))
+            paused_s = late
+        resumed = next((t for t, m in changes if t > paused_s and m != "paused"), None)
+        if resumed is None or resumed > assertion.resumed_by_s + tolerance_s + 1e-9:
             when = "not at all" if resumed is None else f"at {resumed:g} s"
-            return Verdict(text, False, f"paused at {assertion.at_s:g} s, resumed {when}")
-        return Verdict(text, True, f"paused at {assertion.at_s:g} s, resumed at {resumed:g} s")
+            return Verdict(text, False, f"paused at {paused_s:g} s, resumed {when}")
+        return Verdict(text, True, f"paused at {paused_s:g} s, resumed at {resumed:g} s")
     if isinstance(assertion, HumanSafe):
         bad = [c for c in outcome.close if c.distance_m <= assertion.distance_m and c.speed_m_s > assertion.speed_m_s + 1e-9]
         near = [c for c in outcome.close if c.distance_m <= assertion.distance_m]
@@ -220,9 +230,9 @@ def check(assertion: Assertion, outcome: Outcome) -> Verdict:
         late = []
         for r in outcome.requests:
             if r.served_s is None:
-                if outcome.duration_s - r.made_s > assertion.within_s:
+                if outcome.duration_s - r.made_s > assertion.within_s + tolerance_s:
                     late.append(f"{r.request_id} ({r.kind}, made at {r.made_s:g} s) not served")
-            elif r.served_s - r.made_s > assertion.within_s + 1e-9:
+            elif r.served_s - r.made_s > assertion.within_s + tolerance_s + 1e-9:
                 late.append(f"{r.request_id} ({r.kind}) made at {r.made_s:g} s, served at {r.served_s:g} s")
         if late:
             return Verdict(text, False, "; ".join(late))

@@ -12,6 +12,17 @@ MAVLink). What the runner does for every robot at once, the node does for its on
   assignment, and operator commands on ``robot/<id>/cmd``, ``robot/<kind>/cmd`` and ``robot/all/cmd``, each
   handled on receipt and acknowledged at once on ``robot/<id>/ack``.
 
+People (a scenario with any): the node owes them the scenario's :class:`hrt.humans.HumanSafetyRule` as the
+lockstep runner's brains do (:meth:`hrt.brain.RobotBrain.keep_people_safe`): each sensing reply names the people
+near the robot (and the one its task is for), which become the brain's ``inbox.people``, so it slows and gives way
+near them and an escort keeps out of hazards; supplies are handed over by the world's ``hand_over`` rule. Task
+orders from the needs arbiter (``robot/<id>/task``) go to :meth:`hrt.brain.RobotBrain.on_task`, and what the
+brain says of its task (served, failed) goes out on ``human/<id>/reply``. A scripted fault on
+``robot/<id>/fault`` (:class:`hrt.messages.RobotFault`) is carried out here: ``fail`` stops the body for good
+and the tree is no longer ticked; ``drain`` leaves a kinematic body's battery at the fraction; ``link`` cuts the
+robot off the team's radio for the duration (nothing it publishes but its state goes out, nothing that arrives
+is heard; its state is the simulation's ground truth and still reaches the world).
+
 When the world service is gone (its liveliness token went, or a request got no answer) the node holds its body
 and stops ticking the tree -- a robot does not drive on blind -- says so once on the log, and goes on when the
 world answers again.
@@ -23,6 +34,7 @@ import logging
 import math
 from typing import Callable
 
+import numpy as np
 import py_trees
 
 from hrt import keys
@@ -31,12 +43,15 @@ from hrt.brain import Sensed, report_arrays
 from hrt.bus import Bus, typed
 from hrt.clock import Clock
 from hrt.crew import brain_for, roster_index
+from hrt.kinematics import FAULT
 from hrt.messages import (
-    Awards, Command, Conflicts, MissionEvent, RobotState, TeamAssignment, TreeSnapshot, VictimReport,
+    Awards, Command, Conflicts, MissionEvent, RobotFault, RobotState, TaskOrder, TeamAssignment, TreeSnapshot,
+    VictimReport,
 )
 from hrt.needs import needs_levels
 from hrt.negotiation import awards_valid, conflict_group_valid
 from hrt.scenario import Scenario
+from hrt.team_session import LinkBus
 from hrt.world_port import WorldPort
 
 log = logging.getLogger("hrt.robot")
@@ -54,6 +69,15 @@ class RobotNode:
         self.world = world
         self.advance_body = advance_body
         self.brain = brain_for(scenario, self.index, body, clock, world, bus, assignment)
+        self.failed = False  # a scripted fault failed it: it stands still for good
+        self._link_until = -math.inf  # its team radio is down until then (mission time)
+        self.radio = LinkBus(bus, self.link_up)
+        self.brain.bus = self.radio
+        self.unheard = 0  # messages that arrived while its link was down
+        if scenario.uses_arbiter:
+            walker = max((h.speed_m_s for h in scenario.humans), default=0.0)
+            self.brain.keep_people_safe(scenario.human_safety, walker, scenario.simulation.decision_dt_s,
+                                        people_port=_WorldPeople(world, robot_id), hazards=scenario.world.hazards)
         self.world_alive = True
         self._holding_blind = False
         self._last_tip = ""
@@ -68,15 +92,70 @@ class RobotNode:
             # one subscription to every robot's commands, not three to its own keys: the node picks its own (so a
             # secured router's log of refused puts is never muddled by the subscriptions robots declare)
             bus.subscribe(keys.ALL_COMMANDS, self._typed(Command, self._on_command)),
+            bus.subscribe(keys.robot_task(robot_id), self._typed(TaskOrder, self._on_task)),
+            bus.subscribe(keys.robot_fault(robot_id), self._typed(RobotFault, self._on_fault, radio=False)),
         ]
         self._subscribe_team()
 
     # -- what arrives -------------------------------------------------------------------------------------
 
-    def _typed(self, kind: type, callback):
+    def _typed(self, kind: type, callback, radio: bool = True):
+        """``callback`` for payloads of ``kind`` (others refused and counted); with ``radio``, heard only while
+        its link is up."""
         def mismatch(key: str, payload) -> None:
             self._refuse(key, f"a {type(payload).__name__} where a {kind.__name__} belongs")
-        return typed(kind, callback, mismatch)
+
+        def heard(key: str, payload) -> None:
+            if radio and not self.link_up():
+                self.unheard += 1
+                return
+            callback(key, payload)
+        return typed(kind, heard, mismatch)
+
+    def link_up(self) -> bool:
+        return self.clock.now_s() >= self._link_until
+
+    def _on_task(self, key: str, order: TaskOrder) -> None:
+        if order.robot_id != self.robot_id:
+            self._refuse(key, f"a task order for {order.robot_id!r} on another robot's key")
+            return
+        if order.victim is not None and not 0 <= order.victim < self.brain.constants.victim_count:
+            self._refuse(key, "a task order naming a victim the mission does not have")
+            return
+        if self.failed:
+            return
+        self.brain.on_task(order)
+
+    def _on_fault(self, key: str, fault: RobotFault) -> None:
+        if fault.robot_id != self.robot_id:
+            self._refuse(key, f"a fault for {fault.robot_id!r} on another robot's key")
+            return
+        now = self.clock.now_s()
+        if fault.kind == "fail":
+            self.failed = True
+            self.brain.task = None
+            self.brain.beliefs.load = []  # the world put its victims down where it stopped
+            fleet = getattr(self.body, "fleet", None)
+            if fleet is not None:
+                i = self.body.index
+                fleet.mode[i] = FAULT
+                fleet.goal[i] = fleet.xy[i]
+            else:
+                self.body.hold()
+            text = f"{self.robot_id}: failed (scripted fault): it stands still for good"
+        elif fault.kind == "drain":
+            fleet = getattr(self.body, "fleet", None)
+            if fleet is None:
+                self._refuse(key, "a drain fault for a body whose battery is not simulated here")
+                return
+            fraction = min(max(fault.energy_fraction, 0.0), 1.0) if math.isfinite(fault.energy_fraction) else 0.0
+            fleet.energy[self.body.index] = min(float(fleet.energy[self.body.index]), fraction)
+            text = f"{self.robot_id}: battery drained to {fraction:.2f} (scripted fault)"
+        else:
+            d = fault.duration_s
+            self._link_until = now + d if math.isfinite(d) and d > 0 else math.inf
+            text = f"{self.robot_id}: team radio down" + (f" for {d:g} s" if math.isfinite(d) and d > 0 else "")
+        log.warning(text)
 
     def _subscribe_team(self) -> None:
         for s in self._team_subscriptions:
@@ -142,7 +221,13 @@ class RobotNode:
 
     def flush_acks(self) -> None:
         for ack in self.brain.orders.drain():
-            self.bus.publish(keys.robot_ack(self.robot_id), ack)
+            self.radio.publish(keys.robot_ack(self.robot_id), ack)
+
+    def flush_task_status(self) -> None:
+        """What the brain said of its task (served, failed), to the person and the arbiter."""
+        for key, status in self.brain.task_status:
+            self.radio.publish(key, status)
+        self.brain.task_status = []
 
     # -- presence of the world ------------------------------------------------------------------------------
 
@@ -167,6 +252,9 @@ class RobotNode:
             self.publish_state()  # a body that lost its position holds until it has one again
             self.body.hold()
             return
+        if self.failed:
+            self.publish_state()
+            return
         if self.world_alive:
             sighting = self.world.sense(self.robot_id, xy, self.brain.beliefs.sensing_range_m)
         else:
@@ -181,8 +269,12 @@ class RobotNode:
             if hasattr(self.body, "set_neighbours"):  # a kinematic body's reflex keeps clear of them
                 self.body.set_neighbours(sighting.robots_xy_m)
             self.brain.inbox.sensed = Sensed.of(sighting)
+            if self.brain.safety_rule is not None:
+                self.brain.inbox.people = (tuple(sighting.people_ids),
+                                           np.array(sighting.people_xy_m, dtype=float).reshape(-1, 2))
             self.brain.tick()
             self.decisions += 1
+            self.flush_task_status()
         self.flush_acks()
         self.publish_state()
         self._publish_tree_if_changed()
@@ -201,6 +293,7 @@ class RobotNode:
             task=tip.name if tip is not None else "", load=len(b.load), award=b.award, rounds=b.rounds,
             needs={k: float(v) for k, v in needs_levels(brain.needs_beliefs(), brain.thresholds).items()
                    if math.isfinite(v)},
+            resources_left=int(b.resources_left),
         )
 
     def publish_state(self) -> None:
@@ -264,3 +357,18 @@ class RobotNode:
     def close(self) -> None:
         for s in self._subscriptions + self._team_subscriptions:
             s.close()
+
+
+class _WorldPeople:
+    """The people's side of the world as a brain asks it (hand-overs), over the World port's bus."""
+
+    def __init__(self, world: WorldPort, robot_id: str) -> None:
+        self.world = world
+        self.robot_id = robot_id
+
+    def hand_over(self, robot_xy, human_id: str, units: int) -> tuple[bool, str]:
+        hand_over = getattr(self.world, "hand_over", None)
+        if hand_over is None:
+            return False, "no person to hand over to"
+        result = hand_over(self.robot_id, robot_xy, human_id, units)
+        return result.ok, result.reason

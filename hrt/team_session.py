@@ -29,14 +29,13 @@ from __future__ import annotations
 import numpy as np
 
 from hrt import keys
-from hrt.arbiter import Arbiter, MissionModel, RobotTable, capabilities_of
+from hrt.arbiter import RobotTable
 from hrt.bus import Bus, Callback, Subscription
-from hrt.human_side import HumanSide, SafetyMonitor
+from hrt.human_side import HumanSide, SafetyMonitor, arbiter_for
 from hrt.kinematics import CHARGING, FAULT
 from hrt.messages import MissionEvent, TaskOrder, TeamAssignment
 from hrt.mission_script import Outcome, check, largest_asserted_distance
 from hrt.operator import NONE
-from hrt.team_formation import Candidate
 
 
 class LinkBus:
@@ -77,21 +76,7 @@ class TeamSession:
         self._faults = sorted(scenario.faults, key=lambda f: f.at_s)
         # the monitor: how close robots come to people, and how fast they go there
         self.monitor = SafetyMonitor(self.rule, largest_asserted_distance(scenario.assertions, self.rule.caution_m))
-        world_spec = scenario.world
-        obstacles = world_spec.obstacles
-        from hrt.crew import berths
-
-        shelter, _ = berths(scenario)
-        self.candidates = [Candidate(rid, kind, scenario.robots.kind(kind).sensing_range_m, float(shelter[i, 0]),
-                                     float(shelter[i, 1])) for i, (rid, kind) in enumerate(scenario.roster())]
-        self.arbiter = Arbiter(
-            MissionModel(n_obstacles=obstacles.count, c_m=obstacles.coefficient, t_c_s=obstacles.tackle_time_s,
-                         e_c_fraction=obstacles.tackle_energy_percent / 100.0,
-                         charger_xy=(world_spec.charger.x_m, world_spec.charger.y_m),
-                         shelter_xy=(world_spec.shelter.x_m, world_spec.shelter.y_m),
-                         rescue_area=world_spec.rescue_area, duration_s=scenario.simulation.duration_s,
-                         cooperative=scenario.cooperative),
-            self.candidates, capabilities_of(scenario), recharge_below=trial.thresholds.recharge_below)
+        self.arbiter = arbiter_for(scenario, trial.thresholds.recharge_below)
         self.side = HumanSide(scenario, world, self.bus, self.clock, self.arbiter, {}, self._emit)  # markets: attach
         self.crew = self.side.crew
 

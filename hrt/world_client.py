@@ -74,3 +74,7 @@ class BusWorld:
 
     def may_recharge(self, robot_id: str, xy: np.ndarray) -> RuleResult:
         return self._rule(robot_id, "recharge", xy)
+
+    def hand_over(self, robot_id: str, xy: np.ndarray, human_id: str, units: int) -> RuleResult:
+        """Hand ``units`` of resource to a person within reach (a mission with people)."""
+        return self._rule(robot_id, "hand_over", xy, human_id=human_id, units=int(units))

@@ -8,6 +8,12 @@ trial of the scenario and seed (same victims), and answers on the bus:
 * ``world/rule`` -- pick up, supply, drop off, restock, recharge, each answered with the rule's result;
 * ``team/assignment`` and ``world/start`` -- the teams, and when mission time began (also published).
 
+When the scenario has people, requests or faults (:attr:`hrt.scenario.Scenario.uses_arbiter`) it also hosts the
+people and the needs arbiter (:class:`hrt.live_team.LiveTeam`): ``human/<id>/state``, ``human/<id>/request`` and
+``human/<id>/reply``, the task orders on ``robot/<id>/task``, the records on ``team/arbiter`` (and in the log),
+the scenario's walks, requests and faults at their times, the human-safety monitor; a sensing reply then names
+the people near the robot (``people_ids``, ``people_xy_m``), and the rule ``hand_over`` gives a person supplies.
+
 It also hosts each team's auctioneer (:class:`hrt.negotiation.TaskMarket`), runs the collision monitor over
 the robots' published states (``team/conflicts``), publishes the score on ``world/score`` when it changes, and
 appends every event to the mission log (:mod:`hrt.mission_log`) before it answers the request that caused it.
@@ -28,6 +34,7 @@ The service trusts the position a robot gives with its request (its body's readi
 from __future__ import annotations
 
 import json
+import logging
 import math
 
 import msgspec
@@ -37,6 +44,7 @@ from hrt import keys
 from hrt.bus import Bus, typed
 from hrt.clock import Clock
 from hrt.crew import initial_teams
+from hrt.live_team import LiveTeam
 from hrt.messages import (
     Ack, ConstantsRequest, MissionEnd, MissionEvent, MissionStart, RobotState, RuleReply, RuleRequest, Score,
     SenseRequest, TeamAssignment,
@@ -47,6 +55,8 @@ from hrt.scenario import Scenario
 from hrt.world import RuleResult, VictimStatus, World
 from hrt.world_port import constants_of, sighting_of
 
+
+_log = logging.getLogger("hrt.world")
 
 NEIGHBOURS_M = 10.0  # how far around a robot the world names the others (for its collision reflex)
 
@@ -75,16 +85,19 @@ class WorldService:
         self.log = log
         self.world = world_of(scenario, seed)
         self.constants = constants_of(scenario.world, len(self.world.status))
-        self.assignment: TeamAssignment = initial_teams(scenario)
         self.robot_ids = [rid for rid, _ in scenario.roster()]
         sim = scenario.simulation
-        self.markets = {t: TaskMarket(bus, t, len(self.world.status))
-                        for t in sorted({m.team for m in self.assignment.members})}
-        self.monitor = CollisionMonitor(bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
+        self.markets: dict[str, TaskMarket] = {}
+        self.dropped: dict[tuple[str, str], int] = {}  # bad messages dropped, per key and why
         self.states: dict[str, RobotState] = {}
+        self.alive: set[str] = set()
+        # people and the needs arbiter, when the scenario has them (its teams are the arbiter's then)
+        self.team = LiveTeam(self) if scenario.uses_arbiter else None
+        self.assignment: TeamAssignment = initial_teams(scenario) if self.team is None else self.team.start_assignment()
+        self.set_assignment(self.assignment)
+        self.monitor = CollisionMonitor(bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
         self.carried_by: dict[int, str] = {}
         self.rescued_by: dict[str, int] = {}
-        self.alive: set[str] = set()
         self.start: MissionStart | None = None
         self.ended: MissionEnd | None = None
         self._next_decide_s = 0.0
@@ -99,6 +112,18 @@ class WorldService:
             bus.subscribe(keys.ALL_ACKS, typed(Ack, self._on_ack)),
             bus.subscribe(keys.LOG, self._on_others_event, with_envelope=True),
         ]
+
+    def set_assignment(self, assignment: TeamAssignment) -> None:
+        """The teams now (the arbiter may form new ones): each team has its market here."""
+        self.assignment = assignment
+        for team in sorted({m.team for m in assignment.members}):
+            if team not in self.markets:
+                self.markets[team] = TaskMarket(self.bus, team, len(self.world.status))
+
+    def count_dropped(self, key: str, why: str) -> None:
+        count = self.dropped[(key, why)] = self.dropped.get((key, why), 0) + 1
+        if count == 1:
+            _log.warning("world: dropped a message on %s: %s", key, why)
 
     # -- the mission --------------------------------------------------------------------------------------
 
@@ -117,8 +142,12 @@ class WorldService:
         """The service's periodic work at mission time now: conflicts and auctions at the decision rate,
         the score when it changed, the log's fsync."""
         now = self.clock.now_s()
+        if self.team is not None and self.ended is None:
+            self.team.step(now)
         if now + 1e-9 >= self._next_decide_s:
             self._next_decide_s = now + self.scenario.simulation.decision_dt_s
+            if self.team is not None and self.ended is None:
+                self.team.decide(now)
             self._announce_conflicts()
             for market in self.markets.values():
                 market.resolve()
@@ -139,6 +168,8 @@ class WorldService:
     def close(self) -> None:
         for s in self._subscriptions:
             s.close()
+        if self.team is not None:
+            self.team.close()
         if self.log is not None:
             self.log.close()
 
@@ -159,11 +190,32 @@ class WorldService:
             self._robot_gone(robot_id)
 
     def _robot_gone(self, robot_id: str) -> None:
+        dropped = self._put_down(robot_id, "robot_left")
+        self.states.pop(robot_id, None)
+        if self.team is not None:
+            self.team.robot_gone(robot_id, dropped)
+
+    def robot_failed(self, robot_id: str) -> list[int]:
+        """A scripted fault failed the robot: its tasks go back, its victims are put down where it was last seen
+        (it stays where it stopped, so it is still a robot the others keep clear of); the victims put down."""
+        return self._put_down(robot_id, "robot_failed", beside=True)
+
+    def _put_down(self, robot_id: str, event: str, beside: bool = False) -> list[int]:
+        """Its victims waiting again where it was last seen; ``beside``: a step towards the shelter from there
+        (the safety distance and the reach: it still stands there, and another robot must not come closer), as
+        the lockstep runner does for a robot that failed."""
         for market in self.markets.values():
             market.forget(robot_id)
         dropped = sorted(v for v, r in self.carried_by.items() if r == robot_id)
         state = self.states.get(robot_id)
         where = (state.x_m, state.y_m) if state is not None and math.isfinite(state.x_m) else None
+        if where is not None and beside:
+            shelter = self.scenario.world.shelter
+            way = np.array([shelter.x_m - where[0], shelter.y_m - where[1]])
+            norm = float(np.hypot(*way))
+            way = way / norm if norm > 1e-9 else np.array([0.0, -1.0])
+            step = self.scenario.simulation.safety_distance_m + self.scenario.world.reach_m
+            where = (float(where[0] + way[0] * step), float(where[1] + way[1] * step))
         for v in dropped:
             del self.carried_by[v]
             self.world.status[v] = VictimStatus.WAITING
@@ -172,11 +224,11 @@ class WorldService:
         if dropped:
             for market in self.markets.values():
                 market.reopen("carry", dropped)
-        self._event("robot_left", robot_id=robot_id)
+        self._event(event, robot_id=robot_id)
         if dropped:
             self._event("dropped", robot_id=robot_id, victims=tuple(dropped),
                         detail="" if where is None else f"{where[0]:.3f},{where[1]:.3f}")
-        self.states.pop(robot_id, None)
+        return dropped
 
     # -- requests -----------------------------------------------------------------------------------------
 
@@ -187,8 +239,11 @@ class WorldService:
         if not all(math.isfinite(v) for v in (request.x_m, request.y_m, request.range_m)) or request.range_m < 0:
             return None
         [(waiting, gone)] = self.world.sense(np.array([[request.x_m, request.y_m]]), np.array([request.range_m]))
+        people_ids, people_xy = ((), ()) if self.team is None else self.team.people_near(
+            request.robot_id, request.x_m, request.y_m)
         return msgspec.structs.replace(sighting_of(self.world, waiting, gone),
-                                       robots_xy_m=self._robots_near(request.robot_id, request.x_m, request.y_m))
+                                       robots_xy_m=self._robots_near(request.robot_id, request.x_m, request.y_m),
+                                       people_ids=people_ids, people_xy_m=people_xy)
 
     def _robots_near(self, robot_id: str, x_m: float, y_m: float) -> tuple[tuple[float, float], ...]:
         """The other ground robots within NEIGHBOURS_M of (x, y), nearest first, where they last said they were
@@ -209,6 +264,17 @@ class WorldService:
             return RuleReply(False, f"unknown robot {r.robot_id!r}")
         if not (math.isfinite(r.x_m) and math.isfinite(r.y_m)):
             return RuleReply(False, "position is not finite")
+        if self.team is not None and r.robot_id in self.team.failed:
+            return RuleReply(False, f"{r.robot_id} has failed")
+        if r.rule == "hand_over":
+            if self.team is None:
+                return RuleReply(False, "no person in this mission")
+            if not 1 <= r.units <= 1000:
+                return RuleReply(False, f"hand_over needs 1..1000 units, got {r.units}")
+            ok, reason = self.team.hand_over(r.x_m, r.y_m, r.human_id, r.units)
+            if ok:
+                self._event("hand_over", robot_id=r.robot_id, detail=f"{r.units} unit(s) to {r.human_id}", count=r.units)
+            return RuleReply(ok, reason)
         xy = np.array([r.x_m, r.y_m])
         w = self.world
         n = len(w.status)
@@ -256,6 +322,8 @@ class WorldService:
     def _on_state(self, key: str, state: RobotState) -> None:
         if state.robot_id in self.robot_ids and key == keys.robot_state(state.robot_id):
             self.states[state.robot_id] = state
+            if self.team is not None and self.ended is None:
+                self.team.on_state(state)
 
     def _on_ack(self, key: str, ack: Ack) -> None:
         self._event("ack", robot_id=ack.robot_id,
@@ -282,7 +350,10 @@ class WorldService:
     # -- the log ------------------------------------------------------------------------------------------
 
     def _event(self, event: str, **fields) -> None:
-        record = MissionEvent(event=event, stamp_s=self.clock.now_s(), **fields)
+        self.log_event(MissionEvent(event=event, stamp_s=self.clock.now_s(), **fields))
+
+    def log_event(self, record: MissionEvent) -> None:
+        """Into the mission log, and out on ``log``."""
         if self.log is not None:
             self.log.append(record)
         self.bus.publish(keys.LOG, record)

@@ -148,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
             bus.publish(keys.WORLD_END, end)
         results = {"mission": args.mission, "scenario": scenario.name, "seed": args.seed, "speed": args.speed,
                    "duration_s": round(end.stamp_s, 3), "end": end.reason, **msgspec.to_builtins(end.score)}
+        if service.team is not None:
+            results["people"] = service.team.summary()
         out = args.log.with_name("world_results.json")
         out.write_text(msgspec.json.format(msgspec.json.encode(results)).decode() + "\n")
         service.close()
