@@ -32,7 +32,7 @@ from hrt.arbiter import (HUMAN_REQUEST, HUMAN_SAFETY, Arbiter, Decision, Mission
 from hrt.bus import Bus
 from hrt.clock import Clock
 from hrt.humans import HumanCrew
-from hrt.messages import ArbiterRecord, HumanRequest, MissionEvent, RequestStatus, TeamAssignment
+from hrt.messages import ArbiterRecord, HumanRequest, MissionEvent, RequestStatus, TaskOrder, TeamAssignment
 from hrt.mission_script import Close, RequestTimes
 from hrt.scenario import Scenario, request_refusal
 from hrt.team_formation import Candidate
@@ -63,12 +63,20 @@ class OpenRequest:
     request: HumanRequest
     victim: int | None
     times: RequestTimes
+    failures: int = 0  # times a robot said it failed and another team was formed (``retry_failed``)
+
+
+MAX_RETRIES = 3  # a request a robot failed is given to another team at most this many times (``retry_failed``)
 
 
 class HumanSide:
     def __init__(self, scenario: Scenario, world: World, bus: Bus, clock: Clock, arbiter: Arbiter,
-                 markets: dict, emit: Callable[[MissionEvent], None]) -> None:
+                 markets: dict, emit: Callable[[MissionEvent], None], retry_failed: bool = False) -> None:
         self.scenario = scenario
+        # a request a robot failed stays open for another team (up to MAX_RETRIES): live, the arbiter sees the
+        # robots up to a state period late (one that just took a victim of its own is full when it gets there);
+        # the lockstep runner sees them exactly and closes a failed request
+        self.retry_failed = retry_failed
         self.world = world
         self.bus = bus
         self.clock = clock
@@ -188,6 +196,17 @@ class HumanSide:
         served = status.status == "served"
         if not served and open_request.victim is not None and self.world.status[open_request.victim] != VictimStatus.WAITING:
             served = True  # another robot carried it: what the person asked for is done
+        if not served and self.retry_failed and open_request.failures < MAX_RETRIES:
+            open_request.failures += 1
+            self.event("request_retried", status.robots[0] if status.robots else "",
+                       f"{status.request_id}: {status.reason or 'failed'}; another team is formed "
+                       f"(try {open_request.failures + 1} of {MAX_RETRIES + 1})")
+            for robot in self.arbiter.teams.pop(status.request_id, ()):
+                self.bus.publish(keys.robot_task(robot), TaskOrder(order_id=status.request_id, robot_id=robot,
+                                                                   kind="none", revision=self.arbiter.revision))
+            open_request.times.robots = ()
+            self.triggers.append("failed")
+            return
         if served:
             open_request.times.served_s = status.stamp_s
             self.event("request_served", status.robots[0] if status.robots else "",

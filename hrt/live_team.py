@@ -16,6 +16,8 @@ the reason on ``human/<id>/reply`` and keeps the rest open, and publishes each p
   decides at the next decision tick of the service after one of them, and its task orders, team assignment and
   records go out on the bus; each record also goes into the mission log (event ``arbiter``, the record as JSON
   in ``detail``: :func:`records_of` reads them back).
+* **a request a robot failed** is given to another team (at most :data:`hrt.human_side.MAX_RETRIES` times)
+  rather than closed: the arbiter sees robots as their last state says, up to a state period late.
 * **the scenario's script** at its mission times: walks and requests (through the HumanSide), and faults, played
   by the service: ``fail`` declares the robot failed (it is tasked by no one, its victims are put down where it
   was last seen, its rule requests are refused) and tells it on ``robot/<id>/fault``, so its node stops its body
@@ -54,7 +56,7 @@ TOLERANCE_DECISIONS = 2.0
 
 def arbiter_event(record: ArbiterRecord) -> MissionEvent:
     """An arbiter record as a line of the mission log (event ``arbiter``; the record as JSON in ``detail``)."""
-    return MissionEvent(event="arbiter", stamp_s=record.stamp_s, robot_id=",".join(record.robots),
+    return MissionEvent(event="arbiter", stamp_s=record.stamp_s, robot_id="",
                         detail=msgspec.json.encode(record).decode(), count=record.revision)
 
 
@@ -67,7 +69,8 @@ class LiveTeam:
         self.clock = service.clock
         sim = scenario.simulation
         self.arbiter = arbiter_for(scenario, NeedThresholds(safety_distance_m=sim.safety_distance_m).recharge_below)
-        self.side = HumanSide(scenario, service.world, self.bus, self.clock, self.arbiter, service.markets, self._emit)
+        self.side = HumanSide(scenario, service.world, self.bus, self.clock, self.arbiter, service.markets, self._emit,
+                              retry_failed=True)
         self.crew = self.side.crew
         self.roster = scenario.roster()
         self.ids = [rid for rid, _ in self.roster]

@@ -242,6 +242,28 @@ def check(assertion: Assertion, outcome: Outcome, tolerance_s: float = 0.0) -> V
     raise TypeError(f"not an assertion: {assertion!r}")
 
 
+class CommandPlayer:
+    """A scenario's operator commands (``[[commands]]``) as :class:`hrt.messages.Command` messages, each once,
+    when mission time reaches it (what ``hrt mission --scenario`` sends from the operator's session; ids
+    ``script-<k>`` as the lockstep runner's)."""
+
+    def __init__(self, commands) -> None:
+        self._pending = sorted(enumerate(commands), key=lambda kc: kc[1].at_s)
+
+    def __len__(self) -> int:
+        return len(self._pending)
+
+    def due(self, now_s: float):
+        from hrt.messages import Command
+
+        out = []
+        while self._pending and self._pending[0][1].at_s <= now_s + 1e-9:
+            k, c = self._pending.pop(0)
+            out.append(Command(command_id=f"script-{k}", verb=c.verb, target=c.target, operator=c.operator,
+                               x_m=c.x_m, y_m=c.y_m, place=c.place))
+        return out
+
+
 def largest_asserted_distance(assertions: tuple[Assertion, ...], default_m: float) -> float:
     return max([default_m] + [a.distance_m for a in assertions if isinstance(a, HumanSafe)])
 

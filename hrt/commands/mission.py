@@ -10,6 +10,14 @@ model instead, without MAVLink) and one ``hrt robot`` per robot of the scenario'
 On a terminal it shows a live status table (``--headless``: a line every 30 mission seconds). At the end (the
 scenario's duration, ``--duration``, or Ctrl-C) every robot holds and every process ends, and it prints the
 mission report and writes ``results.json``, ``mission.log`` and ``mission_map.png`` into ``--out``.
+
+A scenario file with people, requests, faults or assertions (the files ``hrt run-mission`` runs,
+``examples/missions/``) runs live the same way: the world service hosts the people and the needs arbiter and plays
+the walks, requests and faults at their mission times (:mod:`hrt.live_team`); the operator ``[[commands]]`` are
+sent from this process's operator session when mission time reaches them (it learns mission time from
+``world/start``). At the end each assertion is checked on the live outcome (with the tolerance of
+:data:`hrt.live_team.TOLERANCE_DECISIONS` decision periods on times) and printed; exit code 0 when every one holds,
+1 when one fails (or a node failed), 2 for a bad file or flag, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -68,7 +76,9 @@ def run(args: argparse.Namespace) -> int:
     from hrt import keys
     from hrt.bus import typed
     from hrt.clock import WallClock
-    from hrt.messages import MissionEnd, MissionEvent, RobotState, Score
+    from comms.live_node import MissionClock
+    from hrt.messages import MissionEnd, MissionEvent, MissionStart, RobotState, Score
+    from hrt.mission_script import CommandPlayer
     from hrt.errors import UserInputError
     from hrt.mission_report import MissionWatch, report, write_map
     from hrt.scenario import load_scenario
@@ -109,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
     log_path = args.out / "mission.log"
     if log_path.exists():
         log_path.unlink()  # a new mission, a new log (resume a killed world with `hrt world --resume`)
+    if (args.out / "world_results.json").exists():
+        (args.out / "world_results.json").unlink()  # the verdicts read at the end are this mission's
     launcher = MissionLauncher(mission=args.mission, scenario=args.scenario, seed=args.seed, speed=args.speed,
                                duration_s=scenario.simulation.duration_s, listen=args.connect or args.listen,
                                out=args.out, external_router=args.connect is not None,
@@ -153,6 +165,18 @@ def run(args: argparse.Namespace) -> int:
                 launcher.refusals()
 
         bus.subscribe(keys.LOG, typed(MissionEvent, on_start))
+        # the scenario's operator commands, sent from the operator's session at their mission times
+        script = CommandPlayer(() if args.lockstep else scenario.commands)
+        mission_clock = MissionClock()
+        bus.subscribe(keys.WORLD_START, typed(MissionStart, lambda key, start: None if mission_clock.started
+                                              else mission_clock.start(start)))
+        # often enough that a command goes out within a quarter of a decision period of its time
+        pump_s = min(0.1, scenario.simulation.decision_dt_s / args.speed / 4) if len(script) else 0.1
+
+        def play_script() -> None:
+            if mission_clock.started and len(script):
+                for command in script.due(mission_clock.now_s()):
+                    bus.publish(keys.robot_cmd(command.target), command)
 
         def report_refusals() -> None:
             if not started:
@@ -180,7 +204,8 @@ def run(args: argparse.Namespace) -> int:
             live = _Headless(watch, scenario, real)
         try:
             while watch.end is None and not launcher.world_done() and failed is None and not interrupted:
-                bus.pump(timeout_s=0.1)
+                bus.pump(timeout_s=pump_s)
+                play_script()
                 for child in launcher.failed_children():
                     if child.name in lost:
                         continue
@@ -221,11 +246,36 @@ def run(args: argparse.Namespace) -> int:
                          "duration_s": scenario.simulation.duration_s, "interrupted": interrupted,
                          "observers": args.uav_model, "nodes_lost": lost, "secured": credentials is not None,
                          "commands_refused_by_router": sum(refused.values())})
+    verdicts = _people_verdicts(args.out, doc)
     (args.out / "results.json").write_text(msgspec.json.format(msgspec.json.encode(doc)).decode() + "\n")
     write_map(watch, constants, args.out / "mission_map.png")
     _print_report(doc)
     print(f"wrote {args.out / 'results.json'}, {log_path}, {args.out / 'mission_map.png'}", file=err)
-    return 130 if interrupted else (1 if failed is not None else 0)
+    failed_verdicts = [v for v in verdicts if not v["passed"]]
+    for v in verdicts:
+        print(f"{'PASS' if v['passed'] else 'FAIL'} {v['assertion']}: {v['detail']}")
+    if failed_verdicts:
+        print(f"{len(failed_verdicts)} of {len(verdicts)} assertion(s) failed (times good to "
+              f"{doc['people']['tolerance_s']:g} s)")
+    if interrupted:
+        return 130
+    return 1 if failed is not None or failed_verdicts else 0
+
+
+def _people_verdicts(out, doc: dict) -> list[dict]:
+    """The world's account of the people's side (requests, arbiter, safety, the assertions' verdicts), put into
+    the report; the verdicts."""
+    import json
+
+    path = out / "world_results.json"
+    try:
+        people = json.loads(path.read_text()).get("people") if path.exists() else None
+    except (OSError, ValueError):
+        people = None
+    if people is None:
+        return []
+    doc["people"] = people
+    return people.get("verdicts", [])
 
 
 class _Headless:
