@@ -136,21 +136,24 @@ class HumanSide:
 
     # -- requests and replies ----------------------------------------------------------------------------
 
-    def refuse(self, request: HumanRequest, reason: str) -> None:
+    def refuse(self, request: HumanRequest, reason: str, asked: str | None = None) -> None:
+        """Refused with the reason, on the reply key of the person it was asked for (``asked``: the id in the key
+        it came on; a person the mission does not have hears it there too, so whoever asked learns why)."""
         status = RequestStatus(request_id=request.request_id, human_id=request.human_id, status="refused",
                                reason=reason, stamp_s=self.clock.now_s())
         self.refused.append(status)
         self.event("request_refused", request.human_id, f"{request.request_id} ({request.kind}): {reason}")
-        if request.human_id in self.crew.by_id:
-            self.bus.publish(keys.human_reply(request.human_id), status)
+        self.bus.publish(keys.human_reply(asked if asked is not None else request.human_id), status)
 
     def on_request(self, key: str, request: HumanRequest) -> None:
         """A request on ``human/<id>/request``: refused with the reason, or accepted and kept open."""
         if not isinstance(request, HumanRequest):
             return
         now = self.clock.now_s()
-        if request.human_id not in self.crew.by_id or key.split("/")[1] != request.human_id:
-            self.refuse(request, f"unknown person {request.human_id!r}")
+        asked = key.split("/")[1]
+        if request.human_id not in self.crew.by_id or asked != request.human_id:
+            self.refuse(request, f"unknown person {request.human_id!r}" if asked == request.human_id else
+                        f"a request for {request.human_id!r} on {asked!r}'s key", asked)
             return
         if request.request_id in self.requests or any(t.request_id == request.request_id for t in self.request_times):
             self.refuse(request, f"request id {request.request_id!r} already used")

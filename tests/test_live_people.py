@@ -81,3 +81,40 @@ def test_a_robot_gone_mid_task_is_a_failure_the_arbiter_answers():
     again = [r for r in records_of(events) if r.trigger.startswith("failure") and r.subject == "script-0"]
     assert again and lead not in again[-1].robots and again[-1].robots
     assert any(e.event == "request_served" and e.robot_id in again[-1].robots for e in events)
+
+
+def test_a_live_assertion_allows_the_documented_tolerance_and_no_more():
+    from hrt.mission_script import Outcome, Paused, RequestsServed, RequestTimes, check
+
+    # the robot reported the pause 0.8 s after the asserted time and the resume 0.6 s after the deadline
+    outcome = Outcome(duration_s=100.0, rescued=0, modes={"c000": [(30.8, "paused"), (51.6, "")]},
+                      requests=[RequestTimes("r1", "medic1", "carry", 10.0, served_s=70.9)])
+    paused = Paused(robot="c000", at_s=30.0, resumed_by_s=51.0)
+    served = RequestsServed(within_s=60.0)
+    assert not check(paused, outcome).passed and not check(served, outcome).passed  # exact, as in lockstep
+    assert check(paused, outcome, tolerance_s=1.0).passed and check(served, outcome, tolerance_s=1.0).passed
+    assert check(paused, outcome, tolerance_s=1.0).detail == "paused at 30.8 s, resumed at 51.6 s"
+    assert not check(paused, outcome, tolerance_s=0.5).passed  # 0.8 s late is more than half a second
+    assert not check(served, outcome, tolerance_s=0.5).passed  # served 60.9 s after it was made
+
+
+def test_scripted_operator_commands_go_out_once_each_when_their_time_comes():
+    from hrt.mission_script import CommandPlayer
+    from hrt.scenario import ScriptedCommand
+
+    player = CommandPlayer((ScriptedCommand(at_s=50.0, verb="resume", target="c000"),
+                            ScriptedCommand(at_s=30.0, verb="pause", target="c000")))
+    assert player.due(29.9) == []
+    assert [(c.command_id, c.verb) for c in player.due(30.0)] == [("script-1", "pause")]
+    assert player.due(49.0) == []
+    assert [(c.command_id, c.verb, c.operator) for c in player.due(80.0)] == [("script-0", "resume", "script")]
+    assert player.due(1000.0) == [] and len(player) == 0
+
+
+def test_a_robot_near_the_medic_slows_live_and_the_monitor_sees_no_breach():
+    live, events, _, _ = run("medic", 60.0)
+    monitor = live.service.team.monitor
+    near = [c for c in monitor.close if c.distance_m <= live.scenario.human_safety.caution_m]
+    assert near  # robots did come near her (to hand over, to carry) ...
+    assert max(c.speed_m_s for c in near) <= live.scenario.human_safety.speed_limit_m_s + 1e-9  # ... slowly
+    assert any(n.brain.nearest_person_m < 30.0 for n in live.nodes.values())  # told where she is
