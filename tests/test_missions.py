@@ -177,9 +177,11 @@ def test_a_bad_live_request_is_refused_with_a_reason_and_the_mission_goes_on():
     trial.bus.publish(keys.human_request("medic1"), HumanRequest("x4", "medic1", "escort", duration_s=20.0))
     result = trial.run()
     refused = {r.request_id: r.reason for r in replies if r.status == "refused"}
+    # a request for a person nobody knows is refused too, on the reply key of the person it was asked for (so
+    # whoever asked, a console or a tool, learns why)
     assert refused == {"x1": "no robot of this team carries supplies (no supplier)",
+                       "x2": "unknown person 'ghost'",
                        "x3": "unknown zone 'nowhere' (zones of this scenario: north)"}
-    # a request from a person nobody knows is refused too, but there is nobody to answer on its key
     assert [r.reason for r in trial.session.refused if r.request_id == "x2"] == ["unknown person 'ghost'"]
     assert any(r.request_id == "x4" and r.status == "served" for r in replies)
     assert result.rescued > 0 and result.requests == 1 and result.requests_refused == 3
