@@ -11,6 +11,16 @@ Orders (sent on ``robot/<target>/cmd``; what each does is :mod:`hrt.operator`'s 
 
 ``TARGET`` is a robot id, a kind (carrier, supplier, observer, human) that a known robot has, or ``all``.
 
+People (a mission with responders; sent on ``human/<id>/request``, answered on ``human/<id>/reply``)::
+
+    request HUMAN KIND [victim V] [zone Z] [units N] [duration S]
+                                     (KIND: supplies [units N], carry [victim V], scout zone Z, escort [duration S])
+    why ROBOT                        (the needs arbiter's latest record naming it, from ``team/arbiter``)
+
+``HUMAN`` is a person the console has seen (``human/<id>/state``); a victim is checked against the mission's
+victim ids and a zone against the scenario's zones when they are known (else the world's arbiter refuses what
+does not exist, and the console shows its reply).
+
 Views and script lines::
 
     tree ROBOT | status ROBOT | map | log [N] | help [COMMAND]
@@ -32,7 +42,7 @@ from dataclasses import dataclass, field
 
 from hrt.body import BodyMode
 from hrt.capabilities import RobotKind
-from hrt.messages import VERBS, Command, MissionConstants
+from hrt.messages import REQUEST_KINDS, VERBS, Command, HumanRequest, MissionConstants
 
 ALL = "all"
 KINDS: tuple[str, ...] = tuple(k.value for k in RobotKind)
@@ -44,6 +54,8 @@ EXPECT_MODES: tuple[str, ...] = (FREE, *OPERATOR_MODES, *BODY_MODES)
 MAX_WAIT_S = 3600.0
 DEFAULT_LOG_LINES = 10
 MAX_LOG_LINES = 1000
+MAX_UNITS = 1000
+REQUEST_OPTIONS = {"victim": "carry", "zone": "scout", "units": "supplies", "duration": "escort"}  # option -> its kind
 
 # name -> (usage, what it does); the order is the order of `help`.
 HELP: dict[str, tuple[str, str]] = {
@@ -54,6 +66,9 @@ HELP: dict[str, tuple[str, str]] = {
     "return": ("return TARGET [shelter|charger]", "go to its berth at the shelter (default) or the charger, then hold"),
     "estop": ("estop TARGET", "latched emergency stop: only release resumes (Ctrl-X: estop all)"),
     "release": ("release TARGET", "end an estop: back to its task"),
+    "request": ("request HUMAN KIND [victim V] [zone Z] [units N] [duration S]",
+                "ask the robots for help on a person's behalf: supplies, carry, scout or escort"),
+    "why": ("why ROBOT", "the needs arbiter's latest decision about the robot, and why"),
     "tree": ("tree ROBOT", "the robot's live behaviour tree (its last snapshot)"),
     "status": ("status ROBOT", "everything the robot last reported, and its last ack"),
     "map": ("map", "a text map of the area: robots, known victims, shelter (S), charger (C)"),
@@ -91,6 +106,32 @@ class Order:
         if self.verb == "return":
             return f"return {self.target} {self.place}"
         return f"{self.verb} {self.target}"
+
+
+@dataclass(frozen=True)
+class Ask:
+    """A request on a person's behalf (``request HUMAN KIND ...``)."""
+
+    human: str
+    kind: str
+    victim: int | None = None
+    zone: str = ""
+    units: int = 1
+    duration_s: float = 60.0
+
+    def message(self, request_id: str, stamp_s: float = 0.0) -> HumanRequest:
+        return HumanRequest(request_id=request_id, human_id=self.human, kind=self.kind, victim=self.victim,  # type: ignore[arg-type]
+                            zone=self.zone, units=self.units, duration_s=self.duration_s, stamp_s=stamp_s)
+
+    def text(self) -> str:
+        extra = {"carry": f" victim {self.victim}" if self.victim is not None else "", "scout": f" zone {self.zone}",
+                 "supplies": f" units {self.units}", "escort": f" duration {self.duration_s:g}"}[self.kind]
+        return f"request {self.human} {self.kind}{extra}"
+
+
+@dataclass(frozen=True)
+class ShowWhy:
+    robot: str
 
 
 @dataclass(frozen=True)
@@ -145,7 +186,7 @@ class ParseError:
     message: str
 
 
-Parsed = Order | ShowTree | ShowStatus | ShowMap | ShowLog | ShowHelp | Wait | Expect | Quit
+Parsed = Order | Ask | ShowWhy | ShowTree | ShowStatus | ShowMap | ShowLog | ShowHelp | Wait | Expect | Quit
 
 
 @dataclass(frozen=True)
@@ -153,6 +194,8 @@ class Roster:
     """The robots the console knows of (from their states): id -> kind."""
 
     kinds: Mapping[str, str] = field(default_factory=dict)
+    people: Mapping[str, str] = field(default_factory=dict)  # person id -> specialty, for every person seen
+    zones: tuple[str, ...] | None = None  # the scenario's zones, when the console was told them
 
     @property
     def robot_ids(self) -> tuple[str, ...]:
@@ -193,10 +236,12 @@ def parse(line: str, roster: Roster, constants: MissionConstants | None = None) 
     try:
         if name in VERBS:
             return _order(name, args, roster, constants)
-        if name in ("tree", "status"):
+        if name in ("tree", "status", "why"):
             _arity(name, args, 1, 1)
             robot = _robot(args[0], roster)
-            return ShowTree(robot) if name == "tree" else ShowStatus(robot)
+            return ShowTree(robot) if name == "tree" else ShowStatus(robot) if name == "status" else ShowWhy(robot)
+        if name == "request":
+            return _request(args, roster, constants)
         if name == "map":
             _arity(name, args, 0, 0)
             return ShowMap()
@@ -314,6 +359,53 @@ def _expect(args: list[str], roster: Roster) -> Expect:
     return Expect(robot, mode, within_s)
 
 
+def _request(args: list[str], roster: Roster, constants: MissionConstants | None) -> Ask:
+    usage = HELP["request"][0]
+    if len(args) < 2 or len(args) % 2:
+        raise _Bad(f"request: expected `{usage}`, got {len(args)} argument{'s' if len(args) != 1 else ''}")
+    human, kind = args[0], args[1].lower()
+    if human not in roster.people:
+        known = ", ".join(sorted(roster.people))
+        raise _Bad(f"request: unknown person {human!r} " + (f"(people: {known})" if known else
+                                                            "(no person seen yet: does the mission have any?)"))
+    if kind not in REQUEST_KINDS:
+        raise _Bad(f"request: unknown kind {args[1]!r} (kinds: {', '.join(REQUEST_KINDS)})")
+    options: dict[str, str] = {}
+    for key, value in zip(args[2::2], args[3::2]):
+        key = key.lower()
+        if key not in REQUEST_OPTIONS:
+            raise _Bad(f"request: unknown option {key!r} (options: {', '.join(REQUEST_OPTIONS)})")
+        if REQUEST_OPTIONS[key] != kind:
+            raise _Bad(f"request: {key} goes with {REQUEST_OPTIONS[key]}, not {kind}")
+        if key in options:
+            raise _Bad(f"request: {key} given twice")
+        options[key] = value
+    ask = Ask(human, kind)
+    if "victim" in options:
+        text = options["victim"]
+        if not text.isdigit():
+            raise _Bad(f"request: victim V must be a victim id (a whole number), got {text!r}")
+        victim = int(text)
+        if constants is not None and victim >= constants.victim_count:
+            raise _Bad(f"request: unknown victim {victim} (victims are 0..{constants.victim_count - 1})")
+        ask = Ask(human, kind, victim=victim)
+    if kind == "scout":
+        if "zone" not in options:
+            raise _Bad("request: scout needs `zone Z`" + (f" (zones: {', '.join(roster.zones)})" if roster.zones else ""))
+        zone = options["zone"]
+        if roster.zones is not None and zone not in roster.zones:
+            raise _Bad(f"request: unknown zone {zone!r} (zones of this mission: {', '.join(roster.zones) or 'none'})")
+        ask = Ask(human, kind, zone=zone)
+    if "units" in options:
+        text = options["units"]
+        if not text.isdigit() or not 1 <= int(text) <= MAX_UNITS:
+            raise _Bad(f"request: units N must be a whole number from 1 to {MAX_UNITS}, got {text!r}")
+        ask = Ask(human, kind, units=int(text))
+    if "duration" in options:
+        ask = Ask(human, kind, duration_s=_seconds(options["duration"], "request: duration S"))
+    return ask
+
+
 def mode_matches(mode: str, operator_mode: str, body_mode: str) -> bool:
     """A robot whose state says ``operator_mode`` and ``body_mode`` is in the expected ``mode``."""
     return mode == (operator_mode or FREE) or mode == body_mode
@@ -342,8 +434,14 @@ def _argument_options(name: str, index: int, roster: Roster) -> tuple[str, ...]:
         return (*roster.robot_ids, *roster.present_kinds, ALL)
     if name == "return" and index == 2:
         return PLACES
-    if name in ("tree", "status", "expect") and index == 1:
+    if name in ("tree", "status", "expect", "why") and index == 1:
         return roster.robot_ids
+    if name == "request" and index == 1:
+        return tuple(sorted(roster.people))
+    if name == "request" and index == 2:
+        return REQUEST_KINDS
+    if name == "request" and index >= 3 and index % 2 == 1:
+        return tuple(REQUEST_OPTIONS)
     if name == "expect" and index == 2:
         return EXPECT_MODES
     if name == "expect" and index == 3:

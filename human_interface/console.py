@@ -48,7 +48,7 @@ def run_console(
     ``script``: a file path or lines to run without a terminal. Otherwise ``input`` (default stdin) is read line by
     line when it is not a terminal, and a terminal gets the full-screen console. ``session_options`` go to
     :class:`~human_interface.session.OperatorSession` (``clock``, ``ack_timeout_s``, ``link_up``, ``connect``,
-    ``where``). ``until()``, polled by the terminal console, returns a line when the console should close by
+    ``where``, ``zones``). ``until()``, polled by the terminal console, returns a line when the console should close by
     itself (the mission launcher's: the mission is over). The bus stays the caller's to close.
     """
     input = sys.stdin if input is None else input
@@ -148,15 +148,19 @@ def _run_terminal(bus, constants, operator, options: dict, until=None) -> int:
         return app.output.get_size().columns if app_ref else 120
 
     def table_text():
-        return ANSI(view.to_ansi(Group(view.robot_table(session.snapshot), view.score_line(session.snapshot)),
-                                 width=width()))
+        parts = [view.robot_table(session.snapshot)]
+        if session.snapshot.people:
+            parts.append(view.people_table(session.snapshot))
+        parts.append(view.score_line(session.snapshot))
+        return ANSI(view.to_ansi(Group(*parts), width=width()))
 
     def output_text():
         rows = max(app.output.get_size().rows - _table_rows() - 3, 3) if app_ref else 10
         return ANSI("\n".join(list(lines)[-rows:]))
 
     def _table_rows() -> int:
-        return len(session.snapshot.states) + 6
+        people = len(session.snapshot.people) + 5 if session.snapshot.people else 0
+        return len(session.snapshot.states) + 6 + people
 
     bindings = KeyBindings()
 

@@ -4,7 +4,10 @@ An :class:`OperatorSession` subscribes to what the operator watches (robot state
 score, victim reports) into a :class:`~human_interface.snapshot.MissionSnapshot`, sends orders on
 ``robot/<target>/cmd`` with the operator's name and a fresh command id, and writes every line the operator
 should read through ``emit``: each ack as it comes (accepted / rejected with the reason / done, per robot), one
-line per command whose targeted robots stay silent past ``ack_timeout_s``, and the answers to views.
+line per command whose targeted robots stay silent past ``ack_timeout_s``, and the answers to views. In a mission
+with people it also watches ``human/*/state``, ``human/*/request``, ``human/*/reply`` and ``team/arbiter``,
+sends ``request`` lines as :class:`~hrt.messages.HumanRequest` on ``human/<id>/request`` and writes each reply to
+a request it sent as it comes (accepted, refused with the reason, assigned to robots, served, failed).
 
 Nothing blocks but :meth:`OperatorSession.poll` (at most its ``timeout_s``): ``wait`` and ``expect ... within``
 start a timer that later polls finish, so a terminal front end keeps drawing while one runs and a script front
@@ -25,13 +28,14 @@ from hrt import keys
 from hrt.bus import Bus
 from hrt.clock import Clock, WallClock
 from hrt.messages import (
-    VERBS, Ack, ConstantsRequest, MissionConstants, MissionEvent, RobotState, Score, TreeSnapshot, VictimReport,
+    VERBS, Ack, ArbiterRecord, ConstantsRequest, HumanRequest, HumanState, MissionConstants, MissionEvent,
+    RequestStatus, RobotState, Score, TreeSnapshot, VictimReport,
 )
 from human_interface import view
 from human_interface.acks import DEFAULT_ACK_TIMEOUT_S, AckTracker
 from human_interface.commands import (
-    Expect, Order, ParseError, Quit, Roster, ShowHelp, ShowLog, ShowMap, ShowStatus, ShowTree, Wait, help_text,
-    mode_matches, parse,
+    Ask, Expect, Order, ParseError, Quit, Roster, ShowHelp, ShowLog, ShowMap, ShowStatus, ShowTree, ShowWhy, Wait,
+    help_text, mode_matches, parse,
 )
 from human_interface.snapshot import MissionSnapshot
 
@@ -42,13 +46,16 @@ RECONNECT_EVERY_S = 2.0
 WATCHED: dict[str, type] = {
     keys.ALL_STATES: RobotState, keys.ALL_TREES: TreeSnapshot, keys.ALL_ACKS: Ack, keys.LOG: MissionEvent,
     keys.WORLD_SCORE: Score, keys.ALL_VICTIM_REPORTS: VictimReport,
+    keys.ALL_HUMAN_STATES: HumanState, keys.ALL_HUMAN_REQUESTS: HumanRequest, keys.ALL_HUMAN_REPLIES: RequestStatus,
+    keys.ARBITER: ArbiterRecord,
 }
+SENDS = (*VERBS, "request")  # lines that put something on the bus
 
 
 def _pattern(key: str) -> str:
     parts = key.split("/")
-    if parts[0] == "robot" and len(parts) == 3:
-        return f"robot/*/{parts[2]}"
+    if parts[0] in ("robot", "human") and len(parts) == 3:
+        return f"{parts[0]}/*/{parts[2]}"
     if parts[0] == "team" and len(parts) == 4:
         return keys.ALL_VICTIM_REPORTS
     return key
@@ -78,6 +85,7 @@ class OperatorSession:
         link_up: Callable[[Bus], bool] | None = None,
         connect: Callable[[], Bus] | None = None,
         where: str = "the mission",
+        zones: tuple[str, ...] | None = None,
     ) -> None:
         if not operator:
             raise ValueError("an operator session needs the operator's name")
@@ -87,6 +95,8 @@ class OperatorSession:
         self.clock = clock or WallClock(speed=1.0)
         self.tracker = AckTracker(ack_timeout_s)
         self.where = where
+        self.zones = zones  # the scenario's zones (None: not told; the world checks them)
+        self.asked: set[str] = set()  # ids of the requests this console sent
         self.failed: list[str] = []  # expectations that failed
         self.bad_lines = 0
         self.sent = 0
@@ -116,6 +126,10 @@ class OperatorSession:
         self.snapshot.take(message)
         if isinstance(message, Ack):
             self.emit(self.tracker.on_ack(message))
+        elif isinstance(message, RequestStatus) and message.request_id in self.asked:
+            robots = f" ({', '.join(message.robots)})" if message.robots else ""
+            reason = f": {message.reason}" if message.reason else ""
+            self.emit(f"{message.request_id} for {message.human_id}: {message.status}{robots}{reason}")
 
     def reachable(self) -> bool:
         if self.bus is None and self._connect is not None and self.clock.now_s() >= self._next_connect_s:
@@ -130,7 +144,7 @@ class OperatorSession:
         return self.bus is not None and self._link_up(self.bus)
 
     def roster(self) -> Roster:
-        return Roster(self.snapshot.kinds())
+        return Roster(self.snapshot.kinds(), self.snapshot.specialties(), self.zones)
 
     def _constants(self) -> MissionConstants | None:
         if self.snapshot.constants is None and self.bus is not None:
@@ -175,11 +189,11 @@ class OperatorSession:
     def execute(self, line: str) -> str:
         """Run one line: DONE, BAD (its one-line error was emitted; nothing else changed), QUIT or STARTED (a timer)."""
         first = line.split(maxsplit=1)[0].lower() if line.split() else ""
-        if first in VERBS and not self.reachable():
+        if first in SENDS and not self.reachable():
             self.bad_lines += 1
             self.emit(f"no mission reachable at {self.where}: nothing sent")
             return BAD
-        constants = self._constants() if first == "goto" else self.snapshot.constants
+        constants = self._constants() if first in ("goto", "request") else self.snapshot.constants
         parsed = parse(line, self.roster(), constants)
         if parsed is None:
             return DONE
@@ -189,6 +203,11 @@ class OperatorSession:
             return BAD
         if isinstance(parsed, Order):
             self.send(parsed)
+        elif isinstance(parsed, Ask):
+            self.ask(parsed)
+        elif isinstance(parsed, ShowWhy):
+            for text in view.why_lines(self.snapshot, parsed.robot):
+                self.emit(text)
         elif isinstance(parsed, ShowTree):
             self.emit(view.tree_view(self.snapshot, parsed.robot))
         elif isinstance(parsed, ShowStatus):
@@ -227,6 +246,16 @@ class OperatorSession:
         self.bus.publish(keys.robot_cmd(order.target), order.message(command_id, self.operator))
         self.emit(f"sent {order.text()} ({command_id}) to {', '.join(robots)}")
         return command_id
+
+    def ask(self, ask: Ask) -> str:
+        """Publish a request on the person's key (the console must be connected); its replies are shown as they come."""
+        assert self.bus is not None
+        self.sent += 1
+        request_id = f"{self.operator}-{self._tag}-{self.sent}"
+        self.asked.add(request_id)
+        self.bus.publish(keys.human_request(ask.human), ask.message(request_id))
+        self.emit(f"sent {ask.text()} ({request_id})")
+        return request_id
 
     def _expect_met(self, expect: Expect) -> bool:
         state = self.snapshot.states.get(expect.robot)

@@ -2,7 +2,9 @@
 
 A :class:`MissionSnapshot` is fed the messages the console receives (:meth:`MissionSnapshot.take`) and read by the
 pure renderers of :mod:`human_interface.view`. It keeps the latest RobotState and TreeSnapshot per robot, the acks
-per command and the last ack per robot, the last mission events, the score, and the victims the teams reported.
+per command and the last ack per robot, the last mission events, the score, and the victims the teams reported;
+and, in a mission with people, the latest HumanState per person, each request seen (``human/<id>/request``) with
+the latest reply to it, and the needs arbiter's records (``team/arbiter``).
 It does no I/O and reads no clock: every message carries its own stamp.
 """
 
@@ -11,9 +13,15 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
-from hrt.messages import Ack, MissionConstants, MissionEvent, RobotState, Score, TreeSnapshot, VictimReport
+from hrt.messages import (
+    Ack, ArbiterRecord, HumanRequest, HumanState, MissionConstants, MissionEvent, RequestStatus, RobotState, Score,
+    TreeSnapshot, VictimReport,
+)
 
 LOG_KEPT = 1000
+RECORDS_KEPT = 1000
+REQUESTS_KEPT = 1000
+CLOSED = ("refused", "served", "failed")
 
 
 @dataclass(frozen=True)
@@ -35,6 +43,10 @@ class MissionSnapshot:
     log: deque[MissionEvent] = field(default_factory=lambda: deque(maxlen=LOG_KEPT))
     score: Score | None = None
     victims: dict[int, KnownVictim] = field(default_factory=dict)
+    people: dict[str, HumanState] = field(default_factory=dict)
+    requests: dict[str, HumanRequest] = field(default_factory=dict)  # request id -> the request (the latest kept)
+    replies: dict[str, RequestStatus] = field(default_factory=dict)  # request id -> the latest reply to it
+    records: deque[ArbiterRecord] = field(default_factory=lambda: deque(maxlen=RECORDS_KEPT))
 
     def take(self, message: object) -> None:
         """Fold one received message in (types the snapshot does not keep are ignored)."""
@@ -54,7 +66,28 @@ class MissionSnapshot:
                 self.victims[victim_id] = KnownVictim(victim_id, x_m, y_m, needs, message.robot_id)
         elif isinstance(message, MissionConstants):
             self.constants = message
+        elif isinstance(message, HumanState):
+            self.people[message.human_id] = message
+        elif isinstance(message, HumanRequest):
+            self.requests[message.request_id] = message
+            if len(self.requests) > REQUESTS_KEPT:
+                self.requests.pop(next(iter(self.requests)))
+        elif isinstance(message, RequestStatus):
+            self.replies[message.request_id] = message
+            if len(self.replies) > REQUESTS_KEPT:
+                self.replies.pop(next(iter(self.replies)))
+        elif isinstance(message, ArbiterRecord):
+            self.records.append(message)
 
     def kinds(self) -> dict[str, str]:
         """Robot id -> kind, for every robot seen."""
         return {robot_id: state.kind for robot_id, state in self.states.items()}
+
+    def specialties(self) -> dict[str, str]:
+        """Person id -> specialty, for every person seen."""
+        return {human_id: state.specialty for human_id, state in self.people.items()}
+
+    def open_requests(self, human_id: str) -> list[tuple[str, HumanRequest | None, RequestStatus]]:
+        """(request id, the request if seen, its latest reply) of a person's requests not yet closed."""
+        return [(rid, self.requests.get(rid), status) for rid, status in self.replies.items()
+                if status.human_id == human_id and status.status not in CLOSED]

@@ -1,6 +1,8 @@
 """What the operator sees, as pure functions of a :class:`~human_interface.snapshot.MissionSnapshot`.
 
 * :func:`robot_table`: one row per robot (id, kind, position, energy, need, task, mode, last ack), a rich Table;
+* :func:`people_table`: one row per person (id, specialty, position, need, open request), beside it;
+* :func:`why_lines`: the answer to ``why ROBOT`` (the needs arbiter's latest record naming it);
 * :func:`area_map`: a text map of the mission area with the robots, the victims reported, the shelter and the
   charger, and a legend naming each robot's mark;
 * :func:`tree_view`, :func:`status_lines`, :func:`log_lines`, :func:`score_line`: the answers to ``tree``,
@@ -69,6 +71,40 @@ def robot_table(snapshot: MissionSnapshot) -> Table:
     if not snapshot.states:
         table.caption = "no robot seen yet"
     return table
+
+
+def people_table(snapshot: MissionSnapshot) -> Table:
+    table = Table(title=f"people ({len(snapshot.people)})", title_justify="left", expand=False)
+    for name, justify in (("id", "left"), ("specialty", "left"), ("x, y m", "right"), ("need", "left"),
+                          ("activity", "left"), ("open request", "left")):
+        table.add_column(name, justify=justify, no_wrap=name in ("id", "x, y m"))  # type: ignore[arg-type]
+    for human_id in sorted(snapshot.people):
+        h = snapshot.people[human_id]
+        requests = []
+        for request_id, request, status in snapshot.open_requests(human_id):
+            what = request.kind if request is not None else request_id
+            who = f" {'+'.join(status.robots)}" if status.status == "assigned" and status.robots else ""
+            requests.append(f"{what} {status.status}{who}")
+        table.add_row(human_id, h.specialty, f"{h.x_m:.1f}, {h.y_m:.1f}", h.need or "-", h.activity,
+                      "; ".join(requests) or "-", style="bold red" if h.need == "safety" else "")
+    return table
+
+
+def why_lines(snapshot: MissionSnapshot, robot_id: str) -> list[str]:
+    from hrt.arbiter import why
+
+    record = why(list(snapshot.records), robot_id)
+    if record is None:
+        return [f"why {robot_id}: no arbiter record names it yet"]
+    lines = [f"why {robot_id} at {record.stamp_s:.1f} s (#{record.revision}, {record.trigger}, {record.need}): "
+             f"{record.text}"]
+    for team in record.candidates[:5]:
+        verdict = (f"utility {team.utility:g}, lambda {team.round_s:g} s, {team.energy_percent:g} % energy"
+                   if team.feasible else f"not feasible: {team.reason}")
+        lines.append(f"  {'+'.join(team.robots)}: {verdict}")
+    if len(record.candidates) > 5:
+        lines.append(f"  ... and {len(record.candidates) - 5} more scored")
+    return lines
 
 
 def score_line(snapshot: MissionSnapshot) -> str:

@@ -126,7 +126,7 @@ def test_expect_modes_match_operator_or_body_mode():
 def test_completion_of_command_names():
     assert complete("", ROSTER) == list(COMMAND_NAMES)
     assert complete("p", ROSTER) == ["pause"]
-    assert complete("re", ROSTER) == ["resume", "return", "release"]
+    assert complete("re", ROSTER) == ["resume", "return", "release", "request"]
     assert complete("e", ROSTER) == ["estop", "expect"]
     assert complete("zz", ROSTER) == []
 

@@ -196,7 +196,8 @@ def run(args: argparse.Namespace) -> int:
         live = _status_view(args, watch, scenario, real)
         last_refusal_check = real.now_s()
         if isinstance(live, _Console):
-            failed = live.run(bus, launcher, watch, constants_of(scenario.world, scenario.world.victims))
+            failed = live.run(bus, launcher, watch, constants_of(scenario.world, scenario.world.victims),
+                              tuple(z.name for z in scenario.zones))
             if watch.end is None and not launcher.world_done() and failed is None:
                 interrupted = True  # the operator quit the console: the mission ends with it
                 print("hrt mission: the operator left the console: ending the mission (every robot holds)",
@@ -340,7 +341,7 @@ class _Console:
     def __init__(self, operator: str) -> None:
         self.operator = operator
 
-    def run(self, bus, launcher, watch, constants):
+    def run(self, bus, launcher, watch, constants, zones=None):
         from human_interface.console import run_console
 
         failed: list = []
@@ -354,7 +355,7 @@ class _Console:
                     return f"{child.name} failed: {child.first_error_line()}"
             return None
 
-        run_console(bus, constants, self.operator, until=until)
+        run_console(bus, constants, self.operator, until=until, zones=zones)
         return failed[0] if failed else None
 
     def update(self) -> None:
