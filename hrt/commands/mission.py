@@ -168,8 +168,12 @@ def run(args: argparse.Namespace) -> int:
         # the scenario's operator commands, sent from the operator's session at their mission times
         script = CommandPlayer(() if args.lockstep else scenario.commands)
         mission_clock = MissionClock()
-        bus.subscribe(keys.WORLD_START, typed(MissionStart, lambda key, start: None if mission_clock.started
-                                              else mission_clock.start(start)))
+
+        def on_world_start(key: str, start: MissionStart) -> None:
+            if not mission_clock.started and start.speed > 0:  # a lockstep world's start has no speed (and no script)
+                mission_clock.start(start)
+        if len(script):
+            bus.subscribe(keys.WORLD_START, typed(MissionStart, on_world_start))
         # often enough that a command goes out within a quarter of a decision period of its time
         pump_s = min(0.1, scenario.simulation.decision_dt_s / args.speed / 4) if len(script) else 0.1
 
