@@ -272,6 +272,10 @@ class RobotNode:
             if self.brain.safety_rule is not None:
                 self.brain.inbox.people = (tuple(sighting.people_ids),
                                            np.array(sighting.people_xy_m, dtype=float).reshape(-1, 2))
+                if hasattr(self.body, "keep_clear_of_people"):  # and the body between decisions
+                    rule = self.brain.safety_rule
+                    self.body.keep_clear_of_people(sighting.people_xy_m, rule.caution_m, rule.speed_limit_m_s,
+                                                   self.brain.walker_speed_m_s)
             self.brain.tick()
             self.decisions += 1
             self.flush_task_status()

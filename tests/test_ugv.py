@@ -1,5 +1,7 @@
 """The UGV body: the experiment's kinematic model behind the Body port, advanced by its own clock."""
 
+import math
+
 import pytest
 
 from hrt.body import Body, BodyMode
@@ -75,3 +77,47 @@ def test_a_body_keeps_clear_of_the_robots_it_is_told_of_and_gets_past_them():
         clock.advance(0.25)
         body.advance_to()
     assert math.hypot(body.xy[0], body.xy[1]) < 1e-6  # straight back through where the other stood
+
+
+def _pass_a_person(told: bool) -> list[tuple[float, float]]:
+    """A carrier sent at 5 m/s along y = 0 past a person standing 2 m off its path at x = 20, told of her once at
+    the start and never again (a node that does not decide in between): (distance to her, speed) per step."""
+    clock = LockstepClock()
+    ugv = KinematicUGV("c1", RobotKind.CARRIER, 0.0, 0.0, energy_per_m=0.0, clock=clock)
+    if told:
+        ugv.keep_clear_of_people([(20.0, 2.0)], caution_m=3.0, speed_limit_m_s=0.5, walker_speed_m_s=0.0)
+    ugv.goto(40.0, 0.0, speed_m_s=5.0)
+    trace, last_x = [], 0.0
+    for _ in range(200):
+        clock.advance(0.25)
+        ugv.advance_to()
+        x, y, _ = ugv.state().position_m
+        trace.append((math.hypot(x - 20.0, y - 2.0), (x - last_x) / 0.25))
+        last_x = x
+    return trace
+
+
+def test_a_body_slows_to_the_peoples_limit_near_a_person_between_decisions_and_speeds_up_after():
+    trace = _pass_a_person(told=True)
+    assert all(speed <= 0.5 + 1e-9 for d, speed in trace if d <= 3.0)
+    assert trace[-1][0] == pytest.approx(math.hypot(20.0, 2.0))  # it got past her, to its goal
+    assert max(speed for d, speed in trace if d > 6.0) == pytest.approx(5.0)  # full speed away from her
+    untold = _pass_a_person(told=False)
+    assert any(speed > 0.5 for d, speed in untold if d <= 3.0)  # the rule is the body's, not the path's
+
+
+def test_the_margin_round_a_person_grows_with_how_long_ago_she_was_seen():
+    def first_step_after(wait_s: float) -> float:
+        clock = LockstepClock()
+        ugv = KinematicUGV("c1", RobotKind.CARRIER, 0.0, 0.0, energy_per_m=0.0, clock=clock)
+        # she walks at 1 m/s, seen 12 m away: 3 m of caution, plus wherever she may have walked since
+        ugv.keep_clear_of_people([(12.0, 0.0)], caution_m=3.0, speed_limit_m_s=0.5, walker_speed_m_s=1.0)
+        clock.advance(wait_s)
+        ugv.advance_to()  # standing still meanwhile
+        ugv.goto(-40.0, 0.0, speed_m_s=5.0)
+        clock.advance(0.25)
+        ugv.advance_to()
+        return -ugv.state().position_m[0]
+
+    assert first_step_after(0.0) == pytest.approx(1.25)  # just seen 12 m off: a full step
+    assert first_step_after(10.0) == pytest.approx(0.125)  # 10 s ago: she may be within 3 m by now

@@ -33,7 +33,13 @@ class KinematicBody(FleetBody):
     (:meth:`set_neighbours`: in a live mission, the nearest robots the world service saw, at their last
     published positions): they stand in its fleet as rows that never move, so a step that would bring it closer
     than the safety distance (and closer than it was) is turned aside or not made, as in the experiment. The
-    positions are up to one decision tick old, so the margin is the safety distance less that tick's travel."""
+    positions are up to one decision tick old, so the margin is the safety distance less that tick's travel.
+
+    People (:meth:`keep_clear_of_people`) are kept at the body as well as by the brain: the brain caps its speed
+    near a person once per decision, but a live node that is late to decide (a loaded machine, a fast mission
+    clock) would drive on at full speed in between. So at every physics step the body moves no faster than the
+    people's speed limit while it is within their caution distance of where a person was last seen, widened by how
+    far that person could have walked since and by the body's own step."""
 
     def __init__(self, robot_id: str, kind: RobotKind, x_m: float, y_m: float, energy_per_m: float,
                  clock: Clock, physics_dt_s: float = 0.25, world: WorldSpec | None = None,
@@ -58,6 +64,26 @@ class KinematicBody(FleetBody):
         self.physics_dt_s = float(physics_dt_s)
         self.hazards = world.hazards if world is not None else ()
         self.ghosts = ghosts
+        self._people_xy = np.zeros((0, 2))
+        self._people_seen_s = 0.0
+        self._people_rule: tuple[float, float, float] | None = None  # caution_m, speed limit, walker speed
+
+    def keep_clear_of_people(self, xy_m, caution_m: float, speed_limit_m_s: float, walker_speed_m_s: float) -> None:
+        """Where the people near the robot are now (as the world just said), and the rule the body owes them."""
+        self._people_xy = np.array(xy_m, dtype=float).reshape(-1, 2)
+        self._people_seen_s = self.fleet.now_s
+        self._people_rule = (float(caution_m), float(speed_limit_m_s), float(walker_speed_m_s))
+
+    def _people_cap(self) -> float:
+        """The speed the body may move at in its next physics step (inf when no person could be close)."""
+        if self._people_rule is None or not len(self._people_xy):
+            return np.inf
+        caution_m, limit, walker = self._people_rule
+        x, y = self.fleet.xy[0]
+        nearest = float(np.min(np.hypot(self._people_xy[:, 0] - x, self._people_xy[:, 1] - y)))
+        reach = caution_m + walker * (self.fleet.now_s - self._people_seen_s + self.physics_dt_s) \
+            + float(self.fleet.speed[0]) * self.physics_dt_s
+        return limit if nearest <= reach else np.inf
 
     def set_neighbours(self, xy_m) -> None:
         """The other robots to keep clear of, nearest first (at most :data:`GHOSTS` are kept)."""
@@ -82,7 +108,12 @@ class KinematicBody(FleetBody):
         """Step the model up to mission time ``t_s`` (default: the clock's now), in physics steps."""
         target_s = self.clock.now_s() if t_s is None else t_s
         while self.fleet.now_s + self.physics_dt_s <= target_s + 1e-9:
+            commanded = float(self.fleet.speed[0])
+            cap = self._people_cap()
+            if cap < commanded:
+                self.fleet.speed[0] = cap
             self.fleet.step(self.physics_dt_s, self._energy_factor())
+            self.fleet.speed[0] = commanded  # the brain's command stands; only this step was slowed
 
 
 class KinematicUGV(KinematicBody):
