@@ -8,7 +8,8 @@ Zenoh does the enforcing (STACK.md measured both on the embedded Python router):
 * **access control** (``access_control``, ``default_permission: "deny"``): every authenticated user may declare
   subscribers, queryables and liveliness tokens, query and reply, and receive anything under ``hrt/**``; only
   users of role ``operator`` may *put* on ``hrt/*/robot/*/cmd``. Robots and the world may put only on the keys
-  they publish (:data:`NON_OPERATOR_PUT_KEYS`). A denied put is dropped by the router: no robot ever sees it.
+  they publish (:data:`ROBOT_PUT_KEYS`, :data:`WORLD_PUT_KEYS`): a robot's login cannot order tasks, script
+  faults, form teams or speak for the world. A denied put is dropped by the router: no robot ever sees it.
 
 The mission's credentials live in one JSON file, mode 0600 (:func:`create_credentials`, :func:`load_credentials`,
 :func:`add_operator`), beside the router's dictionary file (also 0600)::
@@ -55,10 +56,16 @@ ACL_LOG_TARGET = "zenoh::net::routing::interceptor::access_control"
 ACL_LOG_FILTER = f"error,{ACL_LOG_TARGET}=trace"
 STATE_DIR_ENV = "HRT_STATE_DIR"
 
-# what robots and the world put (keys relative to hrt/<mission>/); everything but robot/*/cmd
-NON_OPERATOR_PUT_KEYS: tuple[str, ...] = (
-    "robot/*/state", "robot/*/tree", "robot/*/ack", "robot/*/task", "robot/*/fault", "team/**", "world/**",
-    "human/**", "log",
+# what robots put (keys relative to hrt/<mission>/): their state, tree and acks, their team's victim reports, bids
+# and releases, what became of a person's request, and the log
+ROBOT_PUT_KEYS: tuple[str, ...] = (
+    "robot/*/state", "robot/*/tree", "robot/*/ack", "team/*/victims/*", "team/*/bid", "team/*/release",
+    "human/*/reply", "log",
+)
+# what the world service puts: task orders, scripted faults, every team key (awards, assignment, conflicts, the
+# arbiter's records), the world's own keys, the people's states and replies, and the log
+WORLD_PUT_KEYS: tuple[str, ...] = (
+    "robot/*/task", "robot/*/fault", "team/**", "world/**", "human/**", "log",
 )
 _EVERYONE_MESSAGES = ("declare_subscriber", "declare_queryable", "query", "reply", "liveliness_token",
                       "declare_liveliness_subscriber", "liveliness_query")
@@ -202,8 +209,10 @@ def access_control(credentials: MissionCredentials) -> dict[str, Any]:
     rules = [
         {"id": "operators put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
          "key_exprs": ["hrt/**"]},
-        {"id": "others put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
-         "key_exprs": _prefixed(NON_OPERATOR_PUT_KEYS)},
+        {"id": "robots put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
+         "key_exprs": _prefixed(ROBOT_PUT_KEYS)},
+        {"id": "world puts", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
+         "key_exprs": _prefixed(WORLD_PUT_KEYS)},
         {"id": "receive", "permission": "allow", "flows": ["egress"], "messages": ["put", "delete"],
          "key_exprs": ["hrt/**"]},
         {"id": "declare and query", "permission": "allow", "flows": ["ingress", "egress"],
@@ -211,7 +220,8 @@ def access_control(credentials: MissionCredentials) -> dict[str, Any]:
     ]
     policies = []
     for subject in subjects:
-        put_rule = "operators put" if subject["id"] in ("operator", "router") else "others put"
+        put_rule = {"operator": "operators put", "router": "operators put", "robot": "robots put",
+                    "world": "world puts"}[subject["id"]]
         policies.append({"id": f"{subject['id']}s", "subjects": [subject["id"]],
                          "rules": [put_rule, "receive", "declare and query"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}

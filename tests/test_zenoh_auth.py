@@ -193,3 +193,25 @@ def test_hrt_console_logs_in_with_the_operators_credentials_and_refuses_a_robots
                                  timeout=60)
     assert as_operator.returncode == 0, as_operator.stdout + as_operator.stderr
     assert "cannot reach" not in as_operator.stdout
+
+
+def test_a_robots_login_cannot_order_tasks_script_faults_form_teams_or_speak_for_the_world(router):
+    endpoint, credentials, _log = router
+    world_only = ("robot/c1/task", "robot/c1/fault", "team/assignment", "team/arbiter", "world/score", "world/end",
+                  "human/medic1/state")
+    received: list[tuple[str, bytes]] = []
+    with session_as(endpoint, credentials, "world") as world, session_as(endpoint, credentials, "c1") as robot, \
+            session_as(endpoint, credentials, "alice") as operator:
+        watch = operator.declare_subscriber("hrt/m/**", lambda s: received.append((str(s.key_expr),
+                                                                                    s.payload.to_bytes())))
+        # what a robot does put still goes through (so the silence below is the ACL's, not a lost link)
+        eventually(lambda: ("hrt/m/team/t0/bid", b"robot") in received,
+                   pump=lambda: robot.put("hrt/m/team/t0/bid", b"robot"))
+        for key in world_only:
+            for _ in range(20):
+                robot.put(f"hrt/m/{key}", b"robot")
+        for key in world_only:
+            world.put(f"hrt/m/{key}", b"world")
+        eventually(lambda: {k for k, p in received if p == b"world"} == {f"hrt/m/{k}" for k in world_only})
+        assert not [k for k, p in received if p == b"robot" and k != "hrt/m/team/t0/bid"]
+        watch.undeclare()
