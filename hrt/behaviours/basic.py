@@ -2,7 +2,10 @@
 
 ``EnergyLow`` is the condition "basic need unmet" (:func:`hrt.needs.basic_met`): energy left after the next
 task would be below the recharge threshold (30 %, Section V), or the robot has committed to recharging and is
-not full yet. ``Recharge`` delivers what it carries on the way (the shelter is next to the charging place),
+not full yet. It asks :func:`hrt.needs.energy_sufficient` with the three beliefs the basic need depends on,
+not ``basic_met`` with the brain's whole ``needs_beliefs()``: that also measures the nearest robot of its
+conflict group, which the basic need never reads, and in a crowd of a thousand robots at the charger one
+group has hundreds of members (every member measuring every other was a quarter of the large run). ``Recharge`` delivers what it carries on the way (the shelter is next to the charging place),
 goes to its berth at the charging place, asks the world to let it charge, and waits ``recharge_time_s``.
 Preempted, it stops the body; the commitment stays until the battery is full.
 """
@@ -13,7 +16,7 @@ import py_trees
 
 from hrt.behaviours.base import BrainBehaviour
 from hrt.body import BodyMode
-from hrt.needs import basic_met
+from hrt.needs import energy_sufficient
 
 Status = py_trees.common.Status
 
@@ -23,7 +26,9 @@ class EnergyLow(BrainBehaviour):
         super().__init__(name)
 
     def update(self) -> Status:
-        return Status.FAILURE if basic_met(self.brain.needs_beliefs(), self.brain.thresholds) else Status.SUCCESS
+        b = self.beliefs
+        met = energy_sufficient(b.energy_fraction, b.energy_needed_fraction, b.recharging, self.brain.thresholds)
+        return Status.FAILURE if met else Status.SUCCESS
 
 
 class Recharge(BrainBehaviour):
