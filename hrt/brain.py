@@ -43,6 +43,12 @@ _NO_IDS = np.empty(0, dtype=int)
 _NO_COSTS = np.empty(0)
 
 
+def _hypot(dx: float, dy: float) -> float:
+    """``np.hypot`` of two Python floats, to the bit, without numpy's per-call cost: both are the C library's
+    ``hypot`` (``math.hypot`` is not: it rounds differently in about one case in two hundred)."""
+    return abs(complex(dx, dy))
+
+
 def _neighbour_counts(xy: np.ndarray, radius_m: float, near: np.ndarray) -> np.ndarray:
     """For each point, how many of the others lie within ``radius_m``.
 
@@ -560,11 +566,18 @@ class RobotBrain:
             self.hold(None)
 
     def goto_if_stalled(self, xy: np.ndarray, owner: object = None) -> None:
-        if self.body.mode != BodyMode.MOVING or not np.array_equal(self.goal_xy, xy) or self.goal_owner is not owner:
+        """Send the body to ``xy`` unless it is already moving there on ``owner``'s command."""
+        if not self.moving_to(xy, owner):
             self.goto(xy, owner)
 
+    def moving_to(self, xy: np.ndarray, owner: object = None) -> bool:
+        """The body is moving, to exactly ``xy``, on ``owner``'s command."""
+        gx, gy = self.goal_xy.tolist()
+        return self.body.mode == BodyMode.MOVING and gx == xy[0] and gy == xy[1] and self.goal_owner is owner
+
     def arrived(self, xy: np.ndarray, tolerance_m: float = 0.01) -> bool:
-        return float(np.hypot(*(self.body.xy - xy))) <= max(tolerance_m, self.arrival_tolerance_m)
+        x, y = self.body.xy.tolist()
+        return _hypot(x - float(xy[0]), y - float(xy[1])) <= max(tolerance_m, self.arrival_tolerance_m)
 
     def handling(self) -> bool:
         return self.body.is_busy()

@@ -1,0 +1,74 @@
+"""The brain's cheap formulas answer exactly as the plain ones they replace, on what a trial feeds them.
+
+The experiment's hot paths avoid numpy's per-call cost on single numbers; each shortcut here is held to the
+formula it replaced: the distance (``np.hypot``, to the bit), the basic need (``basic_met`` on the brain's
+whole ``needs_beliefs()``), arrival and "already on its way" (numpy array comparisons).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from py_trees.common import Status
+
+from hrt.behaviours.basic import EnergyLow
+from hrt.body import BodyMode
+from hrt.brain import _hypot
+from hrt.needs import basic_met
+from hrt.runner import Trial
+from hrt.scenario import load_scenario, packaged_names
+
+
+
+def test_hypot_is_numpys_to_the_bit():
+    rng = np.random.default_rng(0)
+    xy = np.concatenate([rng.normal(0.0, scale, (20_000, 2)) for scale in (1e-3, 1.0, 50.0, 1e4)])
+    xy[:10] = [(0.0, 0.0), (3.0, 4.0), (-0.0, 1.0), (1e-300, 1e-300), (1e300, 1e300), (0.1, 0.2), (5.0, 0.0),
+               (-3.0, -4.0), (0.3, 0.4), (1.5, 2.0)]
+    expected = np.hypot(xy[:, 0], xy[:, 1])
+    got = np.array([_hypot(x, y) for x, y in xy.tolist()])
+    assert got.tobytes() == expected.tobytes()
+    # the sample tells the C library's hypot from Python's own: math.hypot would not pass
+    assert any(math.hypot(x, y) != e for (x, y), e in zip(xy.tolist(), expected.tolist()))
+
+
+def energy_low(brain) -> EnergyLow:
+    return next(n for n in brain.tree.iterate() if isinstance(n, EnergyLow))
+
+
+@pytest.mark.parametrize("name", packaged_names("scenarios"))
+def test_the_shortcuts_answer_as_the_plain_formulas_through_a_trial(name):
+    scenario = load_scenario(name)
+    trial = Trial(scenario, seed=5)
+    n = len(trial.fleet)
+    trial.fleet.energy[:] = 0.31 + 0.2 * (np.arange(n) % 5) / 5  # some run low: the basic need flips
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    brains = trial.brains if n <= 50 else trial.brains[::37]
+    flipped = moving_there = arrived = 0
+    for decision in range(8 if name == "large" else 80):
+        trial.decide()
+        for brain in brains:
+            b = brain.beliefs
+            reference = Status.FAILURE if basic_met(brain.needs_beliefs(), brain.thresholds) else Status.SUCCESS
+            assert energy_low(brain).update() == reference, (decision, b.robot_id)
+            flipped += reference == Status.SUCCESS
+            for target in (b.berth_xy, b.charger_xy, brain.goal_xy, brain.goal_xy + (0.0, 1e-12), brain.body.xy):
+                for tolerance in (0.01, 0.5, 1.0):
+                    plain = float(np.hypot(*(brain.body.xy - target))) <= max(tolerance, brain.arrival_tolerance_m)
+                    assert brain.arrived(target, tolerance) == plain
+                    arrived += plain
+                for owner in (brain.goal_owner, object()):
+                    plain = (brain.body.mode == BodyMode.MOVING and np.array_equal(brain.goal_xy, target)
+                             and brain.goal_owner is owner)
+                    assert brain.moving_to(target, owner) == plain
+                    moving_there += plain
+        for _ in range(decide_every):
+            trial.fleet.step(sim.physics_dt_s)
+            trial.clock.advance(sim.physics_dt_s)
+    assert moving_there > 0 and arrived > 0  # both answers were seen both ways
+    if name != "large":
+        assert flipped > 0
+
