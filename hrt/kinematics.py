@@ -20,6 +20,7 @@ stops. So two robots are never closer than the safety distance once they start a
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 import msgspec
@@ -31,6 +32,11 @@ from hrt.capabilities import RobotKind
 # Finite only: the upper bound refuses inf, and the comparisons refuse nan.
 Positive = Annotated[float, msgspec.Meta(gt=0, le=1e12)]
 NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
+
+# Up to this many robots, a step, a pair search and the closest distance run on Python floats: numpy's cost
+# per call is then most of the work (a step of the paper's six robots took 130 us in numpy, most of it in
+# calls on arrays of six). The same formulas, in the same order: the same floats (tests/test_speed_identity.py).
+SMALL_FLEET = 16
 
 MODE_CODES = {mode: code for code, mode in enumerate(BodyMode)}
 MODES = list(BodyMode)
@@ -139,6 +145,9 @@ class KinematicFleet:
 
     def step(self, dt_s: float, energy_factor: np.ndarray | None = None) -> None:
         """Advance every robot by ``dt_s``."""
+        if len(self) <= SMALL_FLEET:
+            self._step_small(dt_s, energy_factor)
+            return
         start_s = self.now_s
         self.now_s += dt_s
         mode = self.mode
@@ -184,6 +193,95 @@ class KinematicFleet:
         left = self.goal[moving] - proposed[moving]
         arrived = moving[(np.abs(left[:, 0]) <= 1e-9) & (np.abs(left[:, 1]) <= 1e-9)]
         mode[arrived] = HOLDING
+
+    def _step_small(self, dt_s: float, energy_factor: np.ndarray | None) -> None:
+        """:meth:`step` for a few robots, on Python floats, to the bit (the safety reflex, when two robots are
+        close enough to need it, is the fleet's own :meth:`_safety_filter`)."""
+        start_s = self.now_s
+        self.now_s += dt_s
+        now_s = self.now_s
+        n = len(self)
+        mode = self.mode
+        modes = mode.tolist()
+        if CHARGING in modes:
+            until = self.charge_until_s.tolist()
+            for i in range(n):
+                if modes[i] == CHARGING and now_s >= until[i] - 1e-9:
+                    self.energy[i] = 1.0
+                    mode[i] = modes[i] = HOLDING
+        self.velocity.fill(0.0)
+        busy, energy = self.busy_until_s.tolist(), self.energy.tolist()
+        moving = [i for i in range(n) if modes[i] == MOVING and start_s >= busy[i] - 1e-9 and energy[i] > 0]
+        if not moving:
+            return
+        xy, goal, speed, epm = self.xy.tolist(), self.goal.tolist(), self.speed.tolist(), self.energy_per_m.tolist()
+        proposed = [list(p) for p in xy]
+        step_m = [0.0] * n
+        for i in moving:
+            x, y = xy[i]
+            dx, dy = goal[i][0] - x, goal[i][1] - y
+            dist = math.sqrt(dx * dx + dy * dy)
+            # no further than the commanded speed, the goal, or the battery allow
+            step_len = min(min(speed[i] * dt_s, dist), energy[i] / epm[i] if epm[i] > 0 else math.inf)
+            scale = step_len / dist if dist > 0 else 0.0
+            px, py = x + dx * scale, y + dy * scale
+            proposed[i] = [px, py]
+            sx, sy = px - x, py - y
+            step_m[i] = math.sqrt(sx * sx + sy * sy)
+        if self.safety_distance_m > 0 and n > 1 and self._may_meet(xy, step_m):
+            result = self._safety_filter(np.array(proposed), np.array(moving))
+            proposed = result.tolist()
+        else:
+            result = None
+        factor = None if energy_factor is None else energy_factor.tolist()
+        obstacles = self.obstacle_time_s > 0 or self.obstacle_energy > 0
+        moved_m, costs = [], []
+        for i in moving:
+            sx, sy = proposed[i][0] - xy[i][0], proposed[i][1] - xy[i][1]
+            moved = math.sqrt(sx * sx + sy * sy)
+            cost = moved * epm[i]
+            moved_m.append(moved)
+            costs.append(cost if factor is None else cost * factor[i])
+        if obstacles:
+            rates = self.obstacle_rate_per_m.tolist()
+            hits = self.rng.poisson(np.array([rates[i] * m for i, m in zip(moving, moved_m)])).tolist()
+            if any(hits):
+                for k, (i, h) in enumerate(zip(moving, hits)):
+                    if h:
+                        self.encounters[i] += h
+                        self.busy_until_s[i] = now_s + h * self.obstacle_time_s
+                    costs[k] = costs[k] + h * self.obstacle_energy
+        energy_used, distance, velocity = self.energy_used, self.distance_m, self.velocity
+        for i, moved, cost in zip(moving, moved_m, costs):
+            e = energy[i]
+            cost = min(cost, e)
+            self.energy[i] = e - cost
+            energy_used[i] += cost
+            distance[i] += moved
+            px, py = proposed[i]
+            velocity[i, 0] = (px - xy[i][0]) / dt_s
+            velocity[i, 1] = (py - xy[i][1]) / dt_s
+            if abs(goal[i][0] - px) <= 1e-9 and abs(goal[i][1] - py) <= 1e-9:
+                mode[i] = HOLDING
+        self.xy = result if result is not None else np.array(proposed)
+
+    def _may_meet(self, xy: list[list[float]], step_m: list[float]) -> bool:
+        """Whether any pair of robots passes the first cuts of :meth:`_safety_filter` (within its search radius,
+        and within reach of the safety distance with the steps they propose): if none does, it changes nothing."""
+        radius = self.safety_distance_m + 2.0 * max(step_m) + 1e-9
+        r2, limit = radius * radius, self.safety_distance_m + 1e-6
+        n = len(xy)
+        for i in range(n - 1):
+            xi, yi = xy[i]
+            si = step_m[i]
+            for j in range(i + 1, n):
+                dx, dy = xi - xy[j][0], yi - xy[j][1]
+                d2 = dx * dx + dy * dy
+                if d2 < r2:
+                    reach = si + step_m[j]
+                    if reach > 0 and math.sqrt(d2) - reach < limit:
+                        return True
+        return False
 
     def _safety_filter(self, proposed: np.ndarray, moving: np.ndarray) -> np.ndarray:
         """Refuse the moves that would bring two robots inside the safety distance (and closer than they were).
@@ -366,6 +464,10 @@ def min_separation_m(xy: np.ndarray) -> float:
     n = len(xy)
     if n < 2:
         return float("inf")
+    if n <= SMALL_FLEET:
+        p = xy.tolist()
+        return math.sqrt(min((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)
+                             for k, (xi, yi) in enumerate(p) for xj, yj in p[k + 1:]))
     if n <= 64:
         i, j = _upper_pairs(n)
         d = xy[i] - xy[j]
@@ -388,6 +490,11 @@ def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
     n = len(xy)
     if n < 2:
         return np.empty((0, 2), dtype=int)
+    if n <= SMALL_FLEET:
+        p, r2 = xy.tolist(), radius_m * radius_m
+        found = [(k, k + 1 + m) for k, (xi, yi) in enumerate(p) for m, (xj, yj) in enumerate(p[k + 1:])
+                 if (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj) < r2]
+        return np.array(found, dtype=int).reshape(-1, 2)
     if n <= 64:
         i, j = _upper_pairs(n)
         d = xy[i] - xy[j]

@@ -15,7 +15,7 @@ import pytest
 from hrt.capabilities import RobotKind
 from hrt.kinematics import KinematicFleet
 from hrt.runner import Trial
-from hrt.scenario import load_scenario, packaged_names
+from hrt.scenario import PAPER_SCENARIOS, load_scenario, packaged_names
 from hrt.world import Place, Rect, VictimStatus, World, WorldSpec
 
 DECISIONS = {"large": 12}  # a thousand robots ticked twice by py_trees: a few seconds of the suite
@@ -212,3 +212,74 @@ def test_neighbour_counts_are_the_counts_one_by_one(points):
     got = _neighbour_counts(xy, 5.0, near)
     assert got.tolist() == expected.tolist()
     assert points == 1 or expected.sum() > 0
+
+
+# -- a few robots stepped on Python floats, against the array step ------------------------------------------
+
+
+def array_step(fleet: KinematicFleet):
+    """``fleet.step`` forced onto the array path whatever the fleet's size (the reference)."""
+    from hrt import kinematics
+
+    step = fleet.step
+
+    def stepped(dt_s, energy_factor=None):
+        small, kinematics.SMALL_FLEET = kinematics.SMALL_FLEET, 0
+        try:
+            step(dt_s, energy_factor)
+        finally:
+            kinematics.SMALL_FLEET = small
+
+    return stepped
+
+
+def whole_state(fleet: KinematicFleet) -> list[bytes]:
+    arrays = (fleet.xy, fleet.goal, fleet.mode, fleet.energy, fleet.energy_used, fleet.distance_m, fleet.velocity,
+              fleet.busy_until_s, fleet.charge_until_s, fleet.encounters)
+    return [np.ascontiguousarray(a).tobytes() for a in arrays] + [
+        repr(fleet.rng.bit_generator.state).encode(), repr((fleet.blocked_moves, fleet.now_s)).encode()]
+
+
+@pytest.mark.parametrize("n, seed", [(2, 0), (6, 1), (12, 2), (16, 3)])
+def test_a_small_fleet_steps_as_the_array_step_to_the_bit(n, seed):
+    fleets = []
+    for _ in range(2):
+        fleet = crowd(n, seed)
+        fleet.obstacle_rate_per_m = np.full(n, 0.05)  # obstacles: the same Poisson draws from the same stream
+        fleet.obstacle_time_s, fleet.obstacle_energy = 2.0, 0.01
+        fleet.energy_per_m[0] = 0.0  # one that never tires
+        fleet.energy[1] = 0.002  # one that runs flat within a step or two
+        fleet.charge(n - 1, 1.5)  # one that charges, then holds
+        fleets.append(fleet)
+    small, reference = fleets
+    reference.step = array_step(reference)
+    factor = np.where(np.arange(n) % 3 == 0, 2.0, 1.0)  # a hazard doubles some robots' energy
+    hits = 0
+    for step in range(60):
+        for fleet in fleets:
+            fleet.step(0.25, factor if step % 2 else None)
+        assert whole_state(small) == whole_state(reference), f"step {step}"
+        hits = int(small.encounters.sum())
+        if step == 30:  # new goals for everyone, through the crowd again
+            for fleet in fleets:
+                for k in range(n):
+                    fleet.goto(k, float(fleet.xy[-1 - k, 0]), float(fleet.xy[-1 - k, 1]), 1.5)
+    assert hits > 0  # obstacles were met
+    assert small.blocked_moves > 0 or n < 6  # in a crowd, the reflex refused moves
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_a_paper_trial_steps_as_on_the_array_path(name):
+    scenario = load_scenario(name)
+    small, reference = Trial(scenario, seed=4), Trial(scenario, seed=4)
+    reference.fleet.step = array_step(reference.fleet)
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    for decision in range(400):
+        for trial in (small, reference):
+            trial.decide()
+            for _ in range(decide_every):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+        assert whole_state(small.fleet) == whole_state(reference.fleet), f"decision {decision}"
+    assert small.result() == reference.result()
