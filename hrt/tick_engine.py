@@ -222,17 +222,20 @@ class TickEngine:
         finish = self._finish_or_none(node)
         memory = node.memory
         first = children[0] if children else None
+        every = list(zip(children, stops))
+        # per child k: its tick, the child after it (None for the last) and the (child, stop) pairs after it
+        steps = [(ticks[k], children[k + 1] if k + 1 < n else None, every[k + 1:]) for k in range(n)]
 
         def tick_sequence() -> Status:  # Sequence.tick
             index = 0
             if node.status is not RUNNING:
                 node.current_child = first
-                for k in range(n):
-                    if children[k].status is not INVALID:
-                        if stops[k] is None:
-                            children[k].status = INVALID
+                for child, child_stop in every:
+                    if child.status is not INVALID:
+                        if child_stop is None:
+                            child.status = INVALID
                         else:
-                            stops[k](INVALID)
+                            child_stop(INVALID)
                 if initialise is not None:
                     initialise()
             elif memory and node.current_child is not None:
@@ -243,16 +246,16 @@ class TickEngine:
                 node.current_child = None
                 stop(SUCCESS)
                 return SUCCESS
-            for k in range(index, n):
-                status = ticks[k]()
+            for tick, following, after in (steps if index == 0 else steps[index:]):
+                status = tick()
                 if status is not SUCCESS:
                     if not memory:  # kill the dangling runners after it
-                        for j in range(k + 1, n):
-                            if children[j].status is not INVALID:
-                                if stops[j] is None:
-                                    children[j].status = INVALID
+                        for child, child_stop in after:
+                            if child.status is not INVALID:
+                                if child_stop is None:
+                                    child.status = INVALID
                                 else:
-                                    stops[j](INVALID)
+                                    child_stop(INVALID)
                     if status is RUNNING:
                         node.status = status
                     elif finish is None and status is not INVALID:
@@ -260,8 +263,8 @@ class TickEngine:
                     else:  # FAILURE, or INVALID from an update that returned no status: it cascades
                         stop(status)
                     return status
-                if k + 1 < n:
-                    node.current_child = children[k + 1]
+                if following is not None:
+                    node.current_child = following
             if finish is None:
                 node.status = SUCCESS
             else:
@@ -280,6 +283,9 @@ class TickEngine:
         memory = node.memory
         first = children[0] if children else None
         last = children[-1] if children else None
+        every = list(zip(children, stops))
+        # per child k: its tick, the child itself and the (child, stop) pairs after it
+        steps = [(ticks[k], children[k], every[k + 1:]) for k in range(n)]
 
         def tick_selector() -> Status:  # Selector.tick
             if node.status is not RUNNING:
@@ -292,27 +298,26 @@ class TickEngine:
                 return FAILURE
             if memory:
                 index = children.index(node.current_child)
-                for j in range(index):  # clear the statuses before the remembered child
-                    if children[j].status is not INVALID:
-                        if stops[j] is None:
-                            children[j].status = INVALID
+                for child, child_stop in every[:index]:  # clear the statuses before the remembered child
+                    if child.status is not INVALID:
+                        if child_stop is None:
+                            child.status = INVALID
                         else:
-                            stops[j](INVALID)
+                            child_stop(INVALID)
             else:
                 index = 0
             previous = node.current_child
-            for k in range(index, n):
-                status = ticks[k]()
+            for tick, child, after in (steps if index == 0 else steps[index:]):
+                status = tick()
                 if status is RUNNING or status is SUCCESS:
-                    child = children[k]
                     node.current_child = child
                     if previous is None or previous != child:  # it interrupted: invalidate the lower priorities
-                        for j in range(k + 1, n):
-                            if children[j].status is not INVALID:
-                                if stops[j] is None:
-                                    children[j].status = INVALID
+                        for lower, lower_stop in after:
+                            if lower.status is not INVALID:
+                                if lower_stop is None:
+                                    lower.status = INVALID
                                 else:
-                                    stops[j](INVALID)
+                                    lower_stop(INVALID)
                     if status is RUNNING or finish is None:
                         node.status = status
                     else:
