@@ -105,10 +105,43 @@ class Sensed:
                    np.array(sighting.needs_supply, dtype=bool), np.array(sighting.gone_ids, dtype=int))
 
 
+_arrays_cache: tuple[tuple, tuple, tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+
+
 def report_arrays(report: VictimReport | ReportBatch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A teammates' report as the inbox keeps it: (ids, positions, needs a resource)."""
-    return (np.array(report.victim_ids, dtype=int), np.array(report.xy_m, dtype=float).reshape(-1, 2),
-            np.array(report.needs_supply, dtype=bool))
+    """A teammates' report as the inbox keeps it: (ids, positions, needs a resource); read-only.
+
+    Reports made of the very same tuples (teammates that saw the same victims in one process, see
+    :func:`_report_fields`) share one conversion: a thousand observers' first reports cost one, not a thousand."""
+    global _arrays_cache
+    ids, xy, needs = report.victim_ids, report.xy_m, report.needs_supply
+    cached = _arrays_cache
+    if cached is not None and cached[0] is ids and cached[1] is xy and cached[2] is needs:
+        return cached[3]
+    arrays = (np.array(ids, dtype=int), np.array(xy, dtype=float).reshape(-1, 2), np.array(needs, dtype=bool))
+    _arrays_cache = (ids, xy, needs, arrays)  # it holds the tuples, so their ids cannot be reused meanwhile
+    return arrays
+
+
+_fields_cache: tuple | None = None
+
+
+def _report_fields(b: RobotBeliefs, ids: np.ndarray) -> tuple[tuple, tuple, tuple]:
+    """The (victim ids, positions, needs) tuples of a report of ``ids``.
+
+    A robot that sees the whole area holds the world's snapshot of this tick (read-only, shared by every such
+    robot): all of them report the same victims with the same arrays, so the tuples are built once per tick
+    and shared (the arrays are kept, so their identity stands for their contents)."""
+    global _fields_cache
+    if b.known_shared:
+        cached = _fields_cache
+        if (cached is not None and cached[0] == b.now_s and cached[1] is b.victim_xy and cached[2] is b.needs_supply
+                and np.array_equal(cached[3], ids)):
+            return cached[4]
+    fields = (tuple(ids.tolist()), tuple(map(tuple, b.victim_xy[ids].tolist())), tuple(b.needs_supply[ids].tolist()))
+    if b.known_shared:
+        _fields_cache = (b.now_s, b.victim_xy, b.needs_supply, ids, fields)
+    return fields
 
 
 @dataclass
@@ -430,12 +463,12 @@ class RobotBrain:
     def report(self, victims: list[int]) -> None:
         """Tell the team what it knows of these victims (where they are, whether they need a resource)."""
         b = self.beliefs
-        ids = np.asarray(victims, dtype=int)
+        victim_ids, xy_m, needs_supply = _report_fields(b, np.asarray(victims, dtype=int))
         self.bus.publish(keys.team_victims(b.team, b.robot_id), VictimReport(
             robot_id=b.robot_id,
-            victim_ids=tuple(ids.tolist()),
-            xy_m=tuple(map(tuple, b.victim_xy[ids].tolist())),
-            needs_supply=tuple(b.needs_supply[ids].tolist()),
+            victim_ids=victim_ids,
+            xy_m=xy_m,
+            needs_supply=needs_supply,
             sender_xy_m=(float(self.body.xy[0]), float(self.body.xy[1])),
             com_range_m=b.com_range_m,
         ))

@@ -299,6 +299,16 @@ class Trial:
 
 def _union(reports: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Several victim reports as one: each victim once, with what the first report said of it."""
+    if len(reports) > 1:
+        # a report that is the very same arrays as an earlier one adds nothing (teammates that see the whole
+        # area send the same victims, converted once: hrt.brain.report_arrays)
+        seen: set[int] = set()
+        distinct = []
+        for r in reports:
+            if id(r) not in seen:
+                seen.add(id(r))
+                distinct.append(r)
+        reports = distinct
     if len(reports) == 1:
         return reports[0]
     ids = np.concatenate([r[0] for r in reports])

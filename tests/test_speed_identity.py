@@ -283,3 +283,44 @@ def test_a_paper_trial_steps_as_on_the_array_path(name):
                 trial.clock.advance(sim.physics_dt_s)
         assert whole_state(small.fleet) == whole_state(reference.fleet), f"decision {decision}"
     assert small.result() == reference.result()
+
+
+# -- reports shared in one process, against reports that each cross the wire ---------------------------------
+
+
+def beliefs_state(trial: Trial) -> list[bytes]:
+    out = []
+    for brain in trial.brains:
+        b = brain.beliefs
+        out += [b.known.tobytes(), b.victim_xy.tobytes(), b.needs_supply.tobytes(), repr(b.new_sightings).encode()]
+    return out
+
+
+@pytest.mark.parametrize("name, decisions", [("3C3O-C", 60), ("large", 4)])
+def test_reports_shared_in_one_process_decide_as_reports_that_cross_the_wire(name, decisions, monkeypatch):
+    from hrt import runner
+    from hrt.bus import InMemoryBus
+
+    unions = []  # per union of reports: whether some of them were the very same arrays
+    union = runner._union
+
+    def counted(reports):
+        unions.append(len({id(r) for r in reports}) < len(reports))
+        return union(reports)
+
+    monkeypatch.setattr(runner, "_union", counted)
+    scenario = load_scenario(name)
+    shared, wired = Trial(scenario, seed=2, bus=InMemoryBus()), Trial(scenario, seed=2)  # the tests' encoding bus
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    for decision in range(decisions):
+        for trial in (shared, wired):
+            trial.decide()
+            for _ in range(decide_every):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+        assert beliefs_state(shared) == beliefs_state(wired), f"decision {decision}"
+        assert fleet_state(shared) == fleet_state(wired), f"decision {decision}"
+    assert shared.result() == wired.result()
+    if name == "large":
+        assert any(unions)  # the same report did reach teammates many times over, and was merged once
