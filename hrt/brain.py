@@ -494,9 +494,7 @@ class RobotBrain:
             b.candidates, b.candidate_cost_s = _NO_IDS, _NO_COSTS
             b.energy_needed_fraction = (math.hypot(*(b.xy - b.berth_xy)) + self._berth_to_charger_m) * epm
             return
-        mask = b.known.copy()
-        if b.taken is not None:
-            mask &= ~b.taken
+        mask = b.known & ~b.taken if b.taken is not None else b.known.copy()
         if b.task_kind == "carry":
             mask &= ~b.needs_supply
             room = b.capacity - len(b.load)
@@ -511,13 +509,16 @@ class RobotBrain:
             mask &= b.needs_supply
             if b.resources_left <= 0:
                 mask[:] = False
-        home_m = float(np.hypot(*(b.xy - b.berth_xy))) + self._berth_to_charger_m
+        x, y = b.xy.tolist()
+        bx, by = b.berth_xy.tolist()
+        home_m = _hypot(x - bx, y - by) + self._berth_to_charger_m
         ids = np.flatnonzero(mask)
         self._open_ids = ids
         if len(ids):
             vxy = b.victim_xy[ids]
-            to_m = np.hypot(vxy[:, 0] - b.xy[0], vxy[:, 1] - b.xy[1])
-            back_m = np.hypot(vxy[:, 0] - b.berth_xy[0], vxy[:, 1] - b.berth_xy[1])
+            vx, vy = vxy[:, 0], vxy[:, 1]
+            to_m = np.hypot(vx - x, vy - y)
+            back_m = np.hypot(vx - bx, vy - by)
             share = max(1, b.capacity if b.task_kind == "carry" else b.resources_max)
             if b.task_kind == "carry" and share > 1 and not b.load:
                 # starting a round: the way home is shared by the victims it can expect to load there, so a
