@@ -54,6 +54,8 @@ def right_of_way(members: tuple[str, ...] | list[str], energy: tuple[float, ...]
 
 
 CONFLICTS_KEY = keys.CONFLICTS
+FEW_PAIRS = 32  # up to this many candidate pairs, the monitor measures them on Python floats (numpy's per-call
+# cost was most of the work for the paper's six robots)
 
 
 class CollisionMonitor:
@@ -77,16 +79,19 @@ class CollisionMonitor:
         pairs = close_pairs(xy, reach_m)
         if len(pairs) == 0:
             return []
-        a, b = pairs[:, 0], pairs[:, 1]
-        dp = xy[a] - xy[b]
-        dv = velocity[a] - velocity[b]
-        dv2 = (dv * dv).sum(axis=1)
-        t_cpa = np.clip(-(dp * dv).sum(axis=1) / np.maximum(dv2, 1e-12), 0.0, self.horizon_s)
-        closest = np.hypot(*(dp + dv * t_cpa[:, None]).T)
-        # only two moving robots have a way to settle; one standing still is avoided by the safety reflex
-        both_moving = (speed[a] > 0) & (speed[b] > 0) & heading[a].any(axis=1) & heading[b].any(axis=1)
-        closing = both_moving & ((dp * dv).sum(axis=1) < 0) & (closest < self.conflict_distance_m)
-        a, b = a[closing], b[closing]
+        if len(pairs) <= FEW_PAIRS:
+            a, b = self._closing_few(pairs, xy, velocity, heading, speed)
+        else:
+            a, b = pairs[:, 0], pairs[:, 1]
+            dp = xy[a] - xy[b]
+            dv = velocity[a] - velocity[b]
+            dv2 = (dv * dv).sum(axis=1)
+            t_cpa = np.clip(-(dp * dv).sum(axis=1) / np.maximum(dv2, 1e-12), 0.0, self.horizon_s)
+            closest = np.hypot(*(dp + dv * t_cpa[:, None]).T)
+            # only two moving robots have a way to settle; one standing still is avoided by the safety reflex
+            both_moving = (speed[a] > 0) & (speed[b] > 0) & heading[a].any(axis=1) & heading[b].any(axis=1)
+            closing = both_moving & ((dp * dv).sum(axis=1) < 0) & (closest < self.conflict_distance_m)
+            a, b = a[closing], b[closing]
         if len(a) == 0:
             return []
         parent = {int(i): int(i) for i in np.concatenate([a, b])}
@@ -116,6 +121,24 @@ class CollisionMonitor:
                 first=right_of_way(ids, energies),
             ))
         return found
+
+    def _closing_few(self, pairs: np.ndarray, xy: np.ndarray, velocity: np.ndarray, heading: np.ndarray,
+                     speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs that close in on each other, as :meth:`detect`'s arrays find them, on Python floats (the
+        same formulas in the same order; the distance by the C library's hypot, as ``np.hypot``)."""
+        p, v, h, s = xy.tolist(), velocity.tolist(), heading.tolist(), speed.tolist()
+        a, b = [], []
+        for i, j in pairs.tolist():
+            dpx, dpy = p[i][0] - p[j][0], p[i][1] - p[j][1]
+            dvx, dvy = v[i][0] - v[j][0], v[i][1] - v[j][1]
+            dot = dpx * dvx + dpy * dvy
+            t = min(max(-dot / max(dvx * dvx + dvy * dvy, 1e-12), 0.0), self.horizon_s)
+            closest = abs(complex(dpx + dvx * t, dpy + dvy * t))
+            both_moving = s[i] > 0 and s[j] > 0 and (h[i][0] or h[i][1]) and (h[j][0] or h[j][1])
+            if both_moving and dot < 0 and closest < self.conflict_distance_m:
+                a.append(i)
+                b.append(j)
+        return np.array(a, dtype=int), np.array(b, dtype=int)
 
     def announce(self, groups: list[ConflictGroup]) -> None:
         if groups:

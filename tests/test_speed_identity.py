@@ -324,3 +324,31 @@ def test_reports_shared_in_one_process_decide_as_reports_that_cross_the_wire(nam
     assert shared.result() == wired.result()
     if name == "large":
         assert any(unions)  # the same report did reach teammates many times over, and was merged once
+
+
+# -- the collision monitor on a few pairs, against its array code -------------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_monitor_on_few_pairs_finds_the_groups_its_array_code_finds(seed, monkeypatch):
+    from hrt import negotiation
+    from hrt.bus import InMemoryBus
+
+    rng = np.random.default_rng(seed)
+    monitor = negotiation.CollisionMonitor(InMemoryBus(), conflict_distance_m=3.0, horizon_s=1.0)
+    found = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 9))
+        xy = rng.uniform(0.0, 12.0, (n, 2))
+        angle = rng.uniform(-np.pi, np.pi, n)
+        heading = np.column_stack([np.cos(angle), np.sin(angle)])
+        heading[rng.random(n) < 0.15] = 0.0  # some stand
+        speed = rng.choice([0.0, 1.0, 2.0, 5.0], n)
+        energy = rng.choice([0.4, 0.6, 0.6, 0.9], n)  # ties, broken by id
+        ids = [f"r{k}" for k in range(n)]
+        few = monitor.detect(ids, xy, heading, speed, energy)
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 0)
+        assert monitor.detect(ids, xy, heading, speed, energy) == few
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 32)
+        found += len(few)
+    assert found > 50  # conflicts were found, not only their absence
