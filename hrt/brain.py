@@ -43,6 +43,12 @@ _NO_IDS = np.empty(0, dtype=int)
 _NO_COSTS = np.empty(0)
 
 
+def _hypot(dx: float, dy: float) -> float:
+    """``np.hypot`` of two Python floats, to the bit, without numpy's per-call cost: both are the C library's
+    ``hypot`` (``math.hypot`` is not: it rounds differently in about one case in two hundred)."""
+    return abs(complex(dx, dy))
+
+
 def _neighbour_counts(xy: np.ndarray, radius_m: float, near: np.ndarray) -> np.ndarray:
     """For each point, how many of the others lie within ``radius_m``.
 
@@ -99,10 +105,43 @@ class Sensed:
                    np.array(sighting.needs_supply, dtype=bool), np.array(sighting.gone_ids, dtype=int))
 
 
+_arrays_cache: tuple[tuple, tuple, tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+
+
 def report_arrays(report: VictimReport | ReportBatch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A teammates' report as the inbox keeps it: (ids, positions, needs a resource)."""
-    return (np.array(report.victim_ids, dtype=int), np.array(report.xy_m, dtype=float).reshape(-1, 2),
-            np.array(report.needs_supply, dtype=bool))
+    """A teammates' report as the inbox keeps it: (ids, positions, needs a resource); read-only.
+
+    Reports made of the very same tuples (teammates that saw the same victims in one process, see
+    :func:`_report_fields`) share one conversion: a thousand observers' first reports cost one, not a thousand."""
+    global _arrays_cache
+    ids, xy, needs = report.victim_ids, report.xy_m, report.needs_supply
+    cached = _arrays_cache
+    if cached is not None and cached[0] is ids and cached[1] is xy and cached[2] is needs:
+        return cached[3]
+    arrays = (np.array(ids, dtype=int), np.array(xy, dtype=float).reshape(-1, 2), np.array(needs, dtype=bool))
+    _arrays_cache = (ids, xy, needs, arrays)  # it holds the tuples, so their ids cannot be reused meanwhile
+    return arrays
+
+
+_fields_cache: tuple | None = None
+
+
+def _report_fields(b: RobotBeliefs, ids: np.ndarray) -> tuple[tuple, tuple, tuple]:
+    """The (victim ids, positions, needs) tuples of a report of ``ids``.
+
+    A robot that sees the whole area holds the world's snapshot of this tick (read-only, shared by every such
+    robot): all of them report the same victims with the same arrays, so the tuples are built once per tick
+    and shared (the arrays are kept, so their identity stands for their contents)."""
+    global _fields_cache
+    if b.known_shared:
+        cached = _fields_cache
+        if (cached is not None and cached[0] == b.now_s and cached[1] is b.victim_xy and cached[2] is b.needs_supply
+                and np.array_equal(cached[3], ids)):
+            return cached[4]
+    fields = (tuple(ids.tolist()), tuple(map(tuple, b.victim_xy[ids].tolist())), tuple(b.needs_supply[ids].tolist()))
+    if b.known_shared:
+        _fields_cache = (b.now_s, b.victim_xy, b.needs_supply, ids, fields)
+    return fields
 
 
 @dataclass
@@ -424,12 +463,12 @@ class RobotBrain:
     def report(self, victims: list[int]) -> None:
         """Tell the team what it knows of these victims (where they are, whether they need a resource)."""
         b = self.beliefs
-        ids = np.asarray(victims, dtype=int)
+        victim_ids, xy_m, needs_supply = _report_fields(b, np.asarray(victims, dtype=int))
         self.bus.publish(keys.team_victims(b.team, b.robot_id), VictimReport(
             robot_id=b.robot_id,
-            victim_ids=tuple(ids.tolist()),
-            xy_m=tuple(map(tuple, b.victim_xy[ids].tolist())),
-            needs_supply=tuple(b.needs_supply[ids].tolist()),
+            victim_ids=victim_ids,
+            xy_m=xy_m,
+            needs_supply=needs_supply,
             sender_xy_m=(float(self.body.xy[0]), float(self.body.xy[1])),
             com_range_m=b.com_range_m,
         ))
@@ -455,9 +494,7 @@ class RobotBrain:
             b.candidates, b.candidate_cost_s = _NO_IDS, _NO_COSTS
             b.energy_needed_fraction = (math.hypot(*(b.xy - b.berth_xy)) + self._berth_to_charger_m) * epm
             return
-        mask = b.known.copy()
-        if b.taken is not None:
-            mask &= ~b.taken
+        mask = b.known & ~b.taken if b.taken is not None else b.known.copy()
         if b.task_kind == "carry":
             mask &= ~b.needs_supply
             room = b.capacity - len(b.load)
@@ -472,13 +509,16 @@ class RobotBrain:
             mask &= b.needs_supply
             if b.resources_left <= 0:
                 mask[:] = False
-        home_m = float(np.hypot(*(b.xy - b.berth_xy))) + self._berth_to_charger_m
+        x, y = b.xy.tolist()
+        bx, by = b.berth_xy.tolist()
+        home_m = _hypot(x - bx, y - by) + self._berth_to_charger_m
         ids = np.flatnonzero(mask)
         self._open_ids = ids
         if len(ids):
             vxy = b.victim_xy[ids]
-            to_m = np.hypot(vxy[:, 0] - b.xy[0], vxy[:, 1] - b.xy[1])
-            back_m = np.hypot(vxy[:, 0] - b.berth_xy[0], vxy[:, 1] - b.berth_xy[1])
+            vx, vy = vxy[:, 0], vxy[:, 1]
+            to_m = np.hypot(vx - x, vy - y)
+            back_m = np.hypot(vx - bx, vy - by)
             share = max(1, b.capacity if b.task_kind == "carry" else b.resources_max)
             if b.task_kind == "carry" and share > 1 and not b.load:
                 # starting a round: the way home is shared by the victims it can expect to load there, so a
@@ -560,11 +600,18 @@ class RobotBrain:
             self.hold(None)
 
     def goto_if_stalled(self, xy: np.ndarray, owner: object = None) -> None:
-        if self.body.mode != BodyMode.MOVING or not np.array_equal(self.goal_xy, xy) or self.goal_owner is not owner:
+        """Send the body to ``xy`` unless it is already moving there on ``owner``'s command."""
+        if not self.moving_to(xy, owner):
             self.goto(xy, owner)
 
+    def moving_to(self, xy: np.ndarray, owner: object = None) -> bool:
+        """The body is moving, to exactly ``xy``, on ``owner``'s command."""
+        gx, gy = self.goal_xy.tolist()
+        return self.body.mode == BodyMode.MOVING and gx == xy[0] and gy == xy[1] and self.goal_owner is owner
+
     def arrived(self, xy: np.ndarray, tolerance_m: float = 0.01) -> bool:
-        return float(np.hypot(*(self.body.xy - xy))) <= max(tolerance_m, self.arrival_tolerance_m)
+        x, y = self.body.xy.tolist()
+        return _hypot(x - float(xy[0]), y - float(xy[1])) <= max(tolerance_m, self.arrival_tolerance_m)
 
     def handling(self) -> bool:
         return self.body.is_busy()

@@ -15,7 +15,7 @@ import pytest
 from hrt.capabilities import RobotKind
 from hrt.kinematics import KinematicFleet
 from hrt.runner import Trial
-from hrt.scenario import load_scenario, packaged_names
+from hrt.scenario import PAPER_SCENARIOS, load_scenario, packaged_names
 from hrt.world import Place, Rect, VictimStatus, World, WorldSpec
 
 DECISIONS = {"large": 12}  # a thousand robots ticked twice by py_trees: a few seconds of the suite
@@ -212,3 +212,143 @@ def test_neighbour_counts_are_the_counts_one_by_one(points):
     got = _neighbour_counts(xy, 5.0, near)
     assert got.tolist() == expected.tolist()
     assert points == 1 or expected.sum() > 0
+
+
+# -- a few robots stepped on Python floats, against the array step ------------------------------------------
+
+
+def array_step(fleet: KinematicFleet):
+    """``fleet.step`` forced onto the array path whatever the fleet's size (the reference)."""
+    from hrt import kinematics
+
+    step = fleet.step
+
+    def stepped(dt_s, energy_factor=None):
+        small, kinematics.SMALL_FLEET = kinematics.SMALL_FLEET, 0
+        try:
+            step(dt_s, energy_factor)
+        finally:
+            kinematics.SMALL_FLEET = small
+
+    return stepped
+
+
+def whole_state(fleet: KinematicFleet) -> list[bytes]:
+    arrays = (fleet.xy, fleet.goal, fleet.mode, fleet.energy, fleet.energy_used, fleet.distance_m, fleet.velocity,
+              fleet.busy_until_s, fleet.charge_until_s, fleet.encounters)
+    return [np.ascontiguousarray(a).tobytes() for a in arrays] + [
+        repr(fleet.rng.bit_generator.state).encode(), repr((fleet.blocked_moves, fleet.now_s)).encode()]
+
+
+@pytest.mark.parametrize("n, seed", [(2, 0), (6, 1), (12, 2), (16, 3)])
+def test_a_small_fleet_steps_as_the_array_step_to_the_bit(n, seed):
+    fleets = []
+    for _ in range(2):
+        fleet = crowd(n, seed)
+        fleet.obstacle_rate_per_m = np.full(n, 0.05)  # obstacles: the same Poisson draws from the same stream
+        fleet.obstacle_time_s, fleet.obstacle_energy = 2.0, 0.01
+        fleet.energy_per_m[0] = 0.0  # one that never tires
+        fleet.energy[1] = 0.002  # one that runs flat within a step or two
+        fleet.charge(n - 1, 1.5)  # one that charges, then holds
+        fleets.append(fleet)
+    small, reference = fleets
+    reference.step = array_step(reference)
+    factor = np.where(np.arange(n) % 3 == 0, 2.0, 1.0)  # a hazard doubles some robots' energy
+    hits = 0
+    for step in range(60):
+        for fleet in fleets:
+            fleet.step(0.25, factor if step % 2 else None)
+        assert whole_state(small) == whole_state(reference), f"step {step}"
+        hits = int(small.encounters.sum())
+        if step == 30:  # new goals for everyone, through the crowd again
+            for fleet in fleets:
+                for k in range(n):
+                    fleet.goto(k, float(fleet.xy[-1 - k, 0]), float(fleet.xy[-1 - k, 1]), 1.5)
+    assert hits > 0  # obstacles were met
+    assert small.blocked_moves > 0 or n < 6  # in a crowd, the reflex refused moves
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_a_paper_trial_steps_as_on_the_array_path(name):
+    scenario = load_scenario(name)
+    small, reference = Trial(scenario, seed=4), Trial(scenario, seed=4)
+    reference.fleet.step = array_step(reference.fleet)
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    for decision in range(400):
+        for trial in (small, reference):
+            trial.decide()
+            for _ in range(decide_every):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+        assert whole_state(small.fleet) == whole_state(reference.fleet), f"decision {decision}"
+    assert small.result() == reference.result()
+
+
+# -- reports shared in one process, against reports that each cross the wire ---------------------------------
+
+
+def beliefs_state(trial: Trial) -> list[bytes]:
+    out = []
+    for brain in trial.brains:
+        b = brain.beliefs
+        out += [b.known.tobytes(), b.victim_xy.tobytes(), b.needs_supply.tobytes(), repr(b.new_sightings).encode()]
+    return out
+
+
+@pytest.mark.parametrize("name, decisions", [("3C3O-C", 60), ("large", 4)])
+def test_reports_shared_in_one_process_decide_as_reports_that_cross_the_wire(name, decisions, monkeypatch):
+    from hrt import runner
+    from hrt.bus import InMemoryBus
+
+    unions = []  # per union of reports: whether some of them were the very same arrays
+    union = runner._union
+
+    def counted(reports):
+        unions.append(len({id(r) for r in reports}) < len(reports))
+        return union(reports)
+
+    monkeypatch.setattr(runner, "_union", counted)
+    scenario = load_scenario(name)
+    shared, wired = Trial(scenario, seed=2, bus=InMemoryBus()), Trial(scenario, seed=2)  # the tests' encoding bus
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    for decision in range(decisions):
+        for trial in (shared, wired):
+            trial.decide()
+            for _ in range(decide_every):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+        assert beliefs_state(shared) == beliefs_state(wired), f"decision {decision}"
+        assert fleet_state(shared) == fleet_state(wired), f"decision {decision}"
+    assert shared.result() == wired.result()
+    if name == "large":
+        assert any(unions)  # the same report did reach teammates many times over, and was merged once
+
+
+# -- the collision monitor on a few pairs, against its array code -------------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_monitor_on_few_pairs_finds_the_groups_its_array_code_finds(seed, monkeypatch):
+    from hrt import negotiation
+    from hrt.bus import InMemoryBus
+
+    rng = np.random.default_rng(seed)
+    monitor = negotiation.CollisionMonitor(InMemoryBus(), conflict_distance_m=3.0, horizon_s=1.0)
+    found = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 9))
+        xy = rng.uniform(0.0, 12.0, (n, 2))
+        angle = rng.uniform(-np.pi, np.pi, n)
+        heading = np.column_stack([np.cos(angle), np.sin(angle)])
+        heading[rng.random(n) < 0.15] = 0.0  # some stand
+        speed = rng.choice([0.0, 1.0, 2.0, 5.0], n)
+        energy = rng.choice([0.4, 0.6, 0.6, 0.9], n)  # ties, broken by id
+        ids = [f"r{k}" for k in range(n)]
+        few = monitor.detect(ids, xy, heading, speed, energy)
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 0)
+        assert monitor.detect(ids, xy, heading, speed, energy) == few
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 32)
+        found += len(few)
+    assert found > 50  # conflicts were found, not only their absence
