@@ -314,7 +314,11 @@ class SafetyMonitor:
     :meth:`observe` takes one sample: the robots' positions and speeds, the people's positions. It keeps every
     robot-person pair within ``watch_m`` (:class:`hrt.mission_script.Close`), the closest pair ever and the
     robot's speed then, and counts the samples at which a robot was within the rule's ``caution_m`` of a person
-    faster than its ``speed_limit_m_s`` (:attr:`breaches`)."""
+    faster than its ``speed_limit_m_s`` (:attr:`breaches`).
+
+    Distances are in three dimensions where the robots' heights are given (a live mission's drones): a drone
+    cruising 10 m over a person is 10 m from her, one landing beside her is not. People stand on the ground; the
+    lockstep runner's robots all move on it, so there the distance is the ground one."""
 
     def __init__(self, rule, watch_m: float) -> None:
         self.rule = rule
@@ -325,10 +329,12 @@ class SafetyMonitor:
         self.breaches = 0
 
     def observe(self, stamp_s: float, robot_ids, rxy: np.ndarray, speed: np.ndarray, alive: np.ndarray,
-                human_ids, people: np.ndarray) -> None:
+                human_ids, people: np.ndarray, height_m: np.ndarray | None = None) -> None:
         if not len(people) or not len(rxy):
             return
         d = np.hypot(rxy[:, None, 0] - people[None, :, 0], rxy[:, None, 1] - people[None, :, 1])
+        if height_m is not None:
+            d = np.hypot(d, np.maximum(height_m, 0.0)[:, None])
         d[~alive] = np.inf
         r, h = np.unravel_index(int(np.argmin(d)), d.shape)
         if d[r, h] < self.closest_m:

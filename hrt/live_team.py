@@ -121,7 +121,8 @@ class LiveTeam:
         if len(self.crew) and math.isfinite(state.x_m) and math.isfinite(state.y_m):
             self.monitor.observe(state.stamp_s, [rid], np.array([[state.x_m, state.y_m]]),
                                  np.array([math.hypot(state.vx_m_s, state.vy_m_s)]), np.array([True]),
-                                 [h.human_id for h in self.crew.humans], self.crew.xy)
+                                 [h.human_id for h in self.crew.humans], self.crew.xy,
+                                 height_m=np.array([state.z_m if math.isfinite(state.z_m) else 0.0]))
 
     def robot_gone(self, robot_id: str, dropped: list[int]) -> None:
         """Its liveliness token went (or a fault failed it): a failure the arbiter answers; victims a person

@@ -118,3 +118,24 @@ def test_a_robot_near_the_medic_slows_live_and_the_monitor_sees_no_breach():
     assert near  # robots did come near her (to hand over, to carry) ...
     assert max(c.speed_m_s for c in near) <= live.scenario.human_safety.speed_limit_m_s + 1e-9  # ... slowly
     assert any(n.brain.nearest_person_m < 30.0 for n in live.nodes.values())  # told where she is
+
+
+def test_the_safety_monitor_measures_a_flying_robot_from_the_person_in_three_dimensions():
+    import numpy as np
+
+    from hrt.human_side import SafetyMonitor
+    from hrt.humans import HumanSafetyRule
+
+    def sample(height_m):
+        monitor = SafetyMonitor(HumanSafetyRule(caution_m=3.0, speed_limit_m_s=0.5), watch_m=3.0)
+        # a drone at 5 m/s passing right over a medic standing at (10, 0)
+        monitor.observe(1.0, ["o1"], np.array([[10.0, 0.0]]), np.array([5.0]), np.array([True]), ["medic"],
+                        np.array([[10.0, 0.0]]), height_m=height_m)
+        return monitor
+
+    cruising = sample(np.array([10.0]))
+    assert cruising.breaches == 0 and cruising.closest_m == 10.0 and cruising.close == []
+    landing = sample(np.array([2.0]))  # coming down beside her, still fast: within the 3 m
+    assert landing.breaches == 1 and landing.closest_m == 2.0
+    on_the_ground = sample(None)  # the lockstep runner's robots: the ground distance
+    assert on_the_ground.breaches == 1 and on_the_ground.closest_m == 0.0
