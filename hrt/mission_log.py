@@ -97,9 +97,14 @@ class LogSummary:
     rescued_by: dict[str, int]
     picked_up_by: dict[str, int]
     robots: list[str]
+    people: list[str]
     first_s: float
     last_s: float
     bad_lines: list[int]
+
+
+# events whose ``robot_id`` names a person, not a robot (hrt.human_side: who walked, asked, was refused, is in danger)
+PERSON_EVENTS = frozenset({"walk", "danger", "safe", "request", "request_refused"})
 
 
 def summarise(read: LogRead) -> LogSummary:
@@ -107,9 +112,10 @@ def summarise(read: LogRead) -> LogSummary:
     rescued_by: Counter[str] = Counter()
     picked: Counter[str] = Counter()
     robots = set()
+    people = set()
     for e in read.events:
         if e.robot_id:
-            robots.add(e.robot_id)
+            (people if e.event in PERSON_EVENTS else robots).add(e.robot_id)
         if e.event == "drop_off":
             rescued_by[e.robot_id] += e.count
         elif e.event == "pick_up":
@@ -122,6 +128,7 @@ def summarise(read: LogRead) -> LogSummary:
         rescued_by=dict(sorted(rescued_by.items())),
         picked_up_by=dict(sorted(picked.items())),
         robots=sorted(robots),
+        people=sorted(people),
         first_s=min(stamps, default=0.0),
         last_s=max(stamps, default=0.0),
         bad_lines=read.bad_lines,

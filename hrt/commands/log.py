@@ -1,4 +1,5 @@
-"""``hrt log FILE``: what a mission log says: events by type, rescued, and per robot its pick-ups and rescues."""
+"""``hrt log FILE``: what a mission log says: events by type, rescued, per robot its pick-ups and rescues, and the
+people who walked, asked or were in danger."""
 
 from __future__ import annotations
 
@@ -46,4 +47,6 @@ def run(args: argparse.Namespace) -> int:
     for robot in summary.robots:
         robots.add_row(robot, str(summary.picked_up_by.get(robot, 0)), str(summary.rescued_by.get(robot, 0)))
     console.print(robots)
+    if summary.people:
+        console.print("people: " + ", ".join(summary.people))
     return 0
