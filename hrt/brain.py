@@ -144,6 +144,37 @@ def _report_fields(b: RobotBeliefs, ids: np.ndarray) -> tuple[tuple, tuple, tupl
     return fields
 
 
+_open_cache: dict[str, tuple] = {}
+
+
+def _shared_open(b: RobotBeliefs, carry: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The victims open to a robot that holds the world's snapshot (``known_shared``) and has room for one
+    more (no round plan to keep to): (ids, positions, x, y), read-only.
+
+    What is open then depends only on the snapshot (``known``, ``victim_xy``, ``needs_supply``), the market's
+    ``taken`` for its task, and the task: every robot with the same four objects in the same tick gets the
+    same arrays, built once (five hundred observers of the large scenario built them five hundred times). The
+    tick is part of the key, so positions changed in place between ticks (victims moved when a robot failed)
+    are read again; the cache holds the objects, so their ids cannot be reused meanwhile."""
+    task = b.task_kind
+    cached = _open_cache.get(task)
+    if (cached is not None and cached[0] == b.now_s and cached[1] is b.known and cached[2] is b.taken
+            and cached[3] is b.needs_supply and cached[4] is b.victim_xy):
+        return cached[5]
+    mask = b.known & ~b.taken if b.taken is not None else b.known.copy()
+    if carry:
+        mask &= ~b.needs_supply
+    else:
+        mask &= b.needs_supply
+    ids = np.flatnonzero(mask)
+    vxy = b.victim_xy[ids]
+    opened = (ids, vxy, vxy[:, 0], vxy[:, 1])
+    for a in opened:
+        a.flags.writeable = False
+    _open_cache[task] = (b.now_s, b.known, b.taken, b.needs_supply, b.victim_xy, opened)
+    return opened
+
+
 @dataclass
 class SeenAll:
     """What a robot whose sensing covers the whole area sees: every victim (shared, read-only arrays)."""
@@ -494,29 +525,35 @@ class RobotBrain:
             b.candidates, b.candidate_cost_s = _NO_IDS, _NO_COSTS
             b.energy_needed_fraction = (math.hypot(*(b.xy - b.berth_xy)) + self._berth_to_charger_m) * epm
             return
-        mask = b.known & ~b.taken if b.taken is not None else b.known.copy()
-        if b.task_kind == "carry":
-            mask &= ~b.needs_supply
-            room = b.capacity - len(b.load)
-            if room <= 0:
-                mask[:] = False
-            if b.load and b.round_plan:  # it keeps to the round it planned while any of it is left
-                planned = np.zeros_like(mask)
-                planned[list(b.round_plan)] = True
-                if (mask & planned).any():
-                    mask &= planned
+        carry = b.task_kind == "carry"
+        if b.known_shared and (b.capacity > len(b.load) and not (b.load and b.round_plan) if carry
+                               else b.resources_left > 0):
+            ids, vxy, vx, vy = _shared_open(b, carry)  # the world's snapshot: the same for all who share it
         else:
-            mask &= b.needs_supply
-            if b.resources_left <= 0:
-                mask[:] = False
+            mask = b.known & ~b.taken if b.taken is not None else b.known.copy()
+            if carry:
+                mask &= ~b.needs_supply
+                room = b.capacity - len(b.load)
+                if room <= 0:
+                    mask[:] = False
+                if b.load and b.round_plan:  # it keeps to the round it planned while any of it is left
+                    planned = np.zeros_like(mask)
+                    planned[list(b.round_plan)] = True
+                    if (mask & planned).any():
+                        mask &= planned
+            else:
+                mask &= b.needs_supply
+                if b.resources_left <= 0:
+                    mask[:] = False
+            ids = np.flatnonzero(mask)
+            if len(ids):
+                vxy = b.victim_xy[ids]
+                vx, vy = vxy[:, 0], vxy[:, 1]
         x, y = b.xy.tolist()
         bx, by = b.berth_xy.tolist()
         home_m = _hypot(x - bx, y - by) + self._berth_to_charger_m
-        ids = np.flatnonzero(mask)
         self._open_ids = ids
         if len(ids):
-            vxy = b.victim_xy[ids]
-            vx, vy = vxy[:, 0], vxy[:, 1]
             to_m = np.hypot(vx - x, vy - y)
             back_m = np.hypot(vx - bx, vy - by)
             share = max(1, b.capacity if b.task_kind == "carry" else b.resources_max)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hrt.bus import InMemoryBus
 from hrt.capabilities import RobotKind
 from hrt.kinematics import KinematicFleet
 from hrt.runner import Trial
@@ -352,3 +353,77 @@ def test_the_monitor_on_few_pairs_finds_the_groups_its_array_code_finds(seed, mo
         monkeypatch.setattr(negotiation, "FEW_PAIRS", 32)
         found += len(few)
     assert found > 50  # conflicts were found, not only their absence
+
+
+# -- the victims open to robots sharing the world's snapshot, built once, against each robot's own mask ------
+
+
+def plain_open(b, carry: bool):
+    """What ``hrt.brain._shared_open`` stands for, built by the robot alone (no sharing, no cache)."""
+    mask = b.known & ~b.taken if b.taken is not None else b.known.copy()
+    mask &= ~b.needs_supply if carry else b.needs_supply
+    ids = np.flatnonzero(mask)
+    vxy = b.victim_xy[ids]
+    return ids, vxy, vxy[:, 0], vxy[:, 1]
+
+
+def plans_state(trial: Trial) -> list:
+    return [(b.beliefs.candidates.tobytes(), b.beliefs.candidate_cost_s.tobytes(),
+             repr(b.beliefs.energy_needed_fraction), b._open_ids.tobytes()) for b in trial.brains]
+
+
+@pytest.mark.parametrize("name, decisions", [("3C3O-C", 300), ("6O", 300), ("humans-3", 200), ("large", 12)])
+def test_open_victims_shared_by_snapshot_holders_are_each_robots_own(name, decisions, monkeypatch):
+    from hrt import brain
+
+    scenario = load_scenario(name)
+    shared, own = Trial(scenario, seed=5, bus=InMemoryBus()), Trial(scenario, seed=5, bus=InMemoryBus())
+    low_batteries(shared)
+    low_batteries(own)
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    fast = brain._shared_open
+    calls = {"shared": 0}
+
+    def counted(b, carry):
+        calls["shared"] += 1
+        return fast(b, carry)
+
+    for decision in range(decisions):
+        monkeypatch.setattr(brain, "_shared_open", counted)
+        shared.decide()
+        monkeypatch.setattr(brain, "_shared_open", plain_open)
+        own.decide()
+        assert plans_state(shared) == plans_state(own), f"decision {decision}"
+        assert fleet_state(shared) == fleet_state(own), f"decision {decision}"
+        for _ in range(decide_every):
+            for trial in (shared, own):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+    assert shared.result() == own.result()
+    assert calls["shared"] > 0
+
+
+def test_open_victims_are_shared_only_by_robots_of_the_same_snapshot_market_and_task():
+    from types import SimpleNamespace
+
+    from hrt import brain
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for tick in range(40):
+        if tick % 8 == 0:  # a new snapshot; between, the same one (the world's arrays, kept from tick to tick)
+            n = int(rng.integers(1, 60))
+            known, needs = rng.random(n) < 0.7, rng.random(n) < 0.3
+            xy = rng.uniform(-50.0, 50.0, (n, 2))
+        else:
+            xy[rng.integers(0, n)] += 3.0  # moved in place between ticks (a failed robot's victims)
+        takens = [None, rng.random(n) < 0.2, rng.random(n) < 0.5]
+        for _ in range(12):
+            carry = bool(rng.random() < 0.5)
+            b = SimpleNamespace(now_s=float(tick), known=known, taken=takens[int(rng.integers(0, 3))],
+                                needs_supply=needs, victim_xy=xy, task_kind="carry" if carry else "supply")
+            got, expected = brain._shared_open(b, carry), plain_open(b, carry)
+            assert [a.tobytes() for a in got] == [a.tobytes() for a in expected]
+            checked += len(got[0])
+    assert checked > 0
