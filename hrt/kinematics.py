@@ -143,6 +143,28 @@ class KinematicFleet:
 
     # -- physics -------------------------------------------------------------------------------------------
 
+    def movers(self) -> tuple[np.ndarray, np.ndarray]:
+        """The robots under way now (moving, not busy, not at their goal) and their unit headings, (M, 2).
+
+        Up to ``SMALL_FLEET`` robots, on Python floats: the same division of the same floats, the distance by
+        the C library's hypot (as ``np.hypot``)."""
+        if len(self) <= SMALL_FLEET:
+            now_s, found, heading = self.now_s, [], []
+            for i, (mode, busy_until_s, (gx, gy), (x, y)) in enumerate(zip(
+                    self.mode.tolist(), self.busy_until_s.tolist(), self.goal.tolist(), self.xy.tolist())):
+                if mode == MOVING and now_s >= busy_until_s:
+                    dx, dy = gx - x, gy - y
+                    dist = abs(complex(dx, dy))
+                    if dist > 0:
+                        found.append(i)
+                        heading.append((dx / dist, dy / dist))
+            return np.array(found, dtype=np.intp), np.array(heading, dtype=float).reshape(-1, 2)
+        moving = (self.mode == MOVING) & (self.now_s >= self.busy_until_s)
+        delta = self.goal - self.xy
+        dist = np.hypot(delta[:, 0], delta[:, 1])
+        movers = np.flatnonzero(moving & (dist > 0))
+        return movers, delta[movers] / dist[movers][:, None]
+
     def step(self, dt_s: float, energy_factor: np.ndarray | None = None) -> None:
         """Advance every robot by ``dt_s``."""
         if len(self) <= SMALL_FLEET:

@@ -23,7 +23,7 @@ from hrt.brain import RobotBrain, Sensed, SeenAll, report_arrays
 from hrt.bus import InMemoryBus
 from hrt.clock import LockstepClock
 from hrt.crew import berths as crew_berths, brain_for, initial_teams
-from hrt.kinematics import CHARGING, MOVING, KinematicFleet, close_pairs, min_separation_m
+from hrt.kinematics import CHARGING, KinematicFleet, close_pairs, min_separation_m
 from hrt.metrics import TrialResult
 from hrt.messages import Ack, Awards, Command, Conflicts, TeamAssignment, VictimReport
 from hrt.needs import NeedThresholds
@@ -202,11 +202,7 @@ class Trial:
             seen = SeenAll(world.waiting_mask(), world.victims_xy, needing)
             for i in np.flatnonzero(self.sees_all):
                 self.brains[i].inbox.seen_all = seen
-        moving = (fleet.mode == MOVING) & (fleet.now_s >= fleet.busy_until_s)
-        delta = fleet.goal - fleet.xy
-        dist = np.hypot(delta[:, 0], delta[:, 1])
-        movers = np.flatnonzero(moving & (dist > 0))  # only two moving robots can be in conflict
-        heading = delta[movers] / dist[movers][:, None]
+        movers, heading = fleet.movers()  # only two moving robots can be in conflict
         groups = self.monitor.detect([fleet.robot_ids[i] for i in movers], fleet.xy[movers], heading,
                                      fleet.speed[movers], fleet.energy[movers])
         self.monitor.announce(groups)

@@ -427,3 +427,31 @@ def test_open_victims_are_shared_only_by_robots_of_the_same_snapshot_market_and_
             assert [a.tobytes() for a in got] == [a.tobytes() for a in expected]
             checked += len(got[0])
     assert checked > 0
+
+
+@pytest.mark.parametrize("n, seed", [(2, 0), (6, 1), (16, 2)])
+def test_a_small_fleets_movers_and_headings_are_the_array_codes(n, seed, monkeypatch):
+    from hrt import kinematics
+
+    rng = np.random.default_rng(seed)
+    fleet = crowd(n, seed)
+    found = 0
+    for step in range(80):
+        if step % 10 == 0:  # some are busy, some stand on their goal, some hold or charge
+            k = int(rng.integers(0, n))
+            fleet.busy(k, float(rng.choice([0.0, 0.5, 2.0])))
+            j = int(rng.integers(0, n))
+            fleet.goto(j, float(fleet.xy[j, 0]), float(fleet.xy[j, 1]), 1.0)
+            if rng.random() < 0.5:
+                fleet.charge(int(rng.integers(0, n)), 1.0)
+            g = int(rng.integers(0, n))
+            fleet.goto(g, float(fleet.xy[g, 0] + rng.normal(0.0, 1e-12)), float(fleet.xy[g, 1]) + rng.normal(), 2.0)
+        small = fleet.movers()
+        monkeypatch.setattr(kinematics, "SMALL_FLEET", 0)
+        reference = fleet.movers()
+        monkeypatch.setattr(kinematics, "SMALL_FLEET", 16)
+        assert small[0].tolist() == reference[0].tolist() and small[0].dtype == reference[0].dtype
+        assert small[1].tobytes() == reference[1].tobytes() and small[1].shape == reference[1].shape
+        found += len(small[0])
+        fleet.step(0.25)
+    assert found > 0
