@@ -195,11 +195,13 @@ class Trial:
             self._needing = needing  # a new object only when a need changed: brains compare by identity first
         needing = self._needing
         limited = np.flatnonzero(~self.sees_all)
+        available = world.available()  # one mask for the sensing and the whole-area view (both only read it)
         if len(limited):
-            for i, (waiting, gone) in zip(limited, world.sense(fleet.xy[limited], self.sensing_range_m[limited])):
+            for i, (waiting, gone) in zip(limited, world.sense(fleet.xy[limited], self.sensing_range_m[limited],
+                                                               available)):
                 self.brains[i].inbox.sensed = Sensed(waiting, world.victims_xy[waiting], needing[waiting], gone)
         if self.sees_all.any():
-            seen = SeenAll(world.waiting_mask(), world.victims_xy, needing)
+            seen = SeenAll(world.waiting_mask(available), world.victims_xy, needing)
             for i in np.flatnonzero(self.sees_all):
                 self.brains[i].inbox.seen_all = seen
         movers, heading = fleet.movers()  # only two moving robots can be in conflict

@@ -99,6 +99,9 @@ class VictimStatus(IntEnum):
     RESCUED = 2
 
 
+_WAITING = int(VictimStatus.WAITING)  # a plain int: numpy asks an enum member for its array protocols first
+
+
 @dataclass(frozen=True, slots=True)
 class RuleResult:
     ok: bool
@@ -177,13 +180,16 @@ class World:
 
     # -- perception ---------------------------------------------------------------------------------------
 
-    def sense(self, xy: np.ndarray, sensing_range_m: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    def sense(self, xy: np.ndarray, sensing_range_m: np.ndarray,
+              waiting: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
         """For each robot (row of ``xy``): the ids of waiting victims inside its sensing range, and of the
-        victims inside it that are no longer there (carried or rescued), so that a robot can forget them."""
+        victims inside it that are no longer there (carried or rescued), so that a robot can forget them.
+        ``waiting`` is :meth:`available` as of now, when the caller has it already (it is only read)."""
         if len(xy) == 0:
             return []
         ranges = np.asarray(sensing_range_m, dtype=float)
-        waiting = self.available()
+        if waiting is None:
+            waiting = self.available()
         if len(xy) * len(self.victims_xy) <= 100_000:
             dx = xy[:, 0, None] - self.victims_xy[None, :, 0]
             dy = xy[:, 1, None] - self.victims_xy[None, :, 1]
@@ -208,15 +214,17 @@ class World:
         bw, bg = np.searchsorted(robot_w, rows).tolist(), np.searchsorted(robot_g, rows).tolist()
         return [(victim_w[bw[k]:bw[k + 1]], victim_g[bg[k]:bg[k + 1]]) for k in range(len(xy))]
 
-    def waiting_mask(self) -> np.ndarray:
-        """What a robot whose sensing covers the whole map sees: which victims wait (a fresh array)."""
-        waiting = self.available()
+    def waiting_mask(self, waiting: np.ndarray | None = None) -> np.ndarray:
+        """What a robot whose sensing covers the whole map sees: which victims wait (a fresh array, or
+        ``waiting``: :meth:`available` as of now, when the caller has it already)."""
+        if waiting is None:
+            waiting = self.available()
         self.discovered |= waiting
         return waiting
 
     def available(self) -> np.ndarray:
         """Waiting victims a robot may see and serve: not those that still need a medic (a fresh array)."""
-        waiting = self.status == VictimStatus.WAITING
+        waiting = self.status == _WAITING
         if self.held.any():
             waiting &= ~self.held
         return waiting

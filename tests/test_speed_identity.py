@@ -183,8 +183,10 @@ def test_sensing_finds_what_each_robot_alone_would_find(robots, victims):
     xy = fast.victims_xy[rng.choice(victims, robots)] + rng.normal(0.0, 1.0, (robots, 2))  # among victims
     ranges = rng.choice([1.5, 2.0, 20.0], robots)
     ranges[0] = 500.0  # one sees everything
+    given = fast.sense(xy, ranges, fast.available())  # the runner's call: the mask it has already
     got, expected = fast.sense(xy, ranges), plain_sense(plain, xy, ranges)
     assert len(got) == robots
+    assert [(w.tolist(), g.tolist()) for w, g in given] == [(w.tolist(), g.tolist()) for w, g in got]
     for (w, g), (ew, eg) in zip(got, expected):
         assert w.tolist() == ew.tolist() and g.tolist() == eg.tolist()
         assert w.dtype == ew.dtype and g.dtype == eg.dtype
