@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hrt.bus import InMemoryBus
 from hrt.capabilities import RobotKind
 from hrt.kinematics import KinematicFleet
 from hrt.runner import Trial
@@ -182,8 +183,10 @@ def test_sensing_finds_what_each_robot_alone_would_find(robots, victims):
     xy = fast.victims_xy[rng.choice(victims, robots)] + rng.normal(0.0, 1.0, (robots, 2))  # among victims
     ranges = rng.choice([1.5, 2.0, 20.0], robots)
     ranges[0] = 500.0  # one sees everything
+    given = fast.sense(xy, ranges, fast.available())  # the runner's call: the mask it has already
     got, expected = fast.sense(xy, ranges), plain_sense(plain, xy, ranges)
     assert len(got) == robots
+    assert [(w.tolist(), g.tolist()) for w, g in given] == [(w.tolist(), g.tolist()) for w, g in got]
     for (w, g), (ew, eg) in zip(got, expected):
         assert w.tolist() == ew.tolist() and g.tolist() == eg.tolist()
         assert w.dtype == ew.dtype and g.dtype == eg.dtype
@@ -352,3 +355,105 @@ def test_the_monitor_on_few_pairs_finds_the_groups_its_array_code_finds(seed, mo
         monkeypatch.setattr(negotiation, "FEW_PAIRS", 32)
         found += len(few)
     assert found > 50  # conflicts were found, not only their absence
+
+
+# -- the victims open to robots sharing the world's snapshot, built once, against each robot's own mask ------
+
+
+def plain_open(b, carry: bool):
+    """What ``hrt.brain._shared_open`` stands for, built by the robot alone (no sharing, no cache)."""
+    mask = b.known & ~b.taken if b.taken is not None else b.known.copy()
+    mask &= ~b.needs_supply if carry else b.needs_supply
+    ids = np.flatnonzero(mask)
+    vxy = b.victim_xy[ids]
+    return ids, vxy, vxy[:, 0], vxy[:, 1]
+
+
+def plans_state(trial: Trial) -> list:
+    return [(b.beliefs.candidates.tobytes(), b.beliefs.candidate_cost_s.tobytes(),
+             repr(b.beliefs.energy_needed_fraction), b._open_ids.tobytes()) for b in trial.brains]
+
+
+@pytest.mark.parametrize("name, decisions", [("3C3O-C", 300), ("6O", 300), ("humans-3", 200), ("large", 12)])
+def test_open_victims_shared_by_snapshot_holders_are_each_robots_own(name, decisions, monkeypatch):
+    from hrt import brain
+
+    scenario = load_scenario(name)
+    shared, own = Trial(scenario, seed=5, bus=InMemoryBus()), Trial(scenario, seed=5, bus=InMemoryBus())
+    low_batteries(shared)
+    low_batteries(own)
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    fast = brain._shared_open
+    calls = {"shared": 0}
+
+    def counted(b, carry):
+        calls["shared"] += 1
+        return fast(b, carry)
+
+    for decision in range(decisions):
+        monkeypatch.setattr(brain, "_shared_open", counted)
+        shared.decide()
+        monkeypatch.setattr(brain, "_shared_open", plain_open)
+        own.decide()
+        assert plans_state(shared) == plans_state(own), f"decision {decision}"
+        assert fleet_state(shared) == fleet_state(own), f"decision {decision}"
+        for _ in range(decide_every):
+            for trial in (shared, own):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+    assert shared.result() == own.result()
+    assert calls["shared"] > 0
+
+
+def test_open_victims_are_shared_only_by_robots_of_the_same_snapshot_market_and_task():
+    from types import SimpleNamespace
+
+    from hrt import brain
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for tick in range(40):
+        if tick % 8 == 0:  # a new snapshot; between, the same one (the world's arrays, kept from tick to tick)
+            n = int(rng.integers(1, 60))
+            known, needs = rng.random(n) < 0.7, rng.random(n) < 0.3
+            xy = rng.uniform(-50.0, 50.0, (n, 2))
+        else:
+            xy[rng.integers(0, n)] += 3.0  # moved in place between ticks (a failed robot's victims)
+        takens = [None, rng.random(n) < 0.2, rng.random(n) < 0.5]
+        for _ in range(12):
+            carry = bool(rng.random() < 0.5)
+            b = SimpleNamespace(now_s=float(tick), known=known, taken=takens[int(rng.integers(0, 3))],
+                                needs_supply=needs, victim_xy=xy, task_kind="carry" if carry else "supply")
+            got, expected = brain._shared_open(b, carry), plain_open(b, carry)
+            assert [a.tobytes() for a in got] == [a.tobytes() for a in expected]
+            checked += len(got[0])
+    assert checked > 0
+
+
+@pytest.mark.parametrize("n, seed", [(2, 0), (6, 1), (16, 2)])
+def test_a_small_fleets_movers_and_headings_are_the_array_codes(n, seed, monkeypatch):
+    from hrt import kinematics
+
+    rng = np.random.default_rng(seed)
+    fleet = crowd(n, seed)
+    found = 0
+    for step in range(80):
+        if step % 10 == 0:  # some are busy, some stand on their goal, some hold or charge
+            k = int(rng.integers(0, n))
+            fleet.busy(k, float(rng.choice([0.0, 0.5, 2.0])))
+            j = int(rng.integers(0, n))
+            fleet.goto(j, float(fleet.xy[j, 0]), float(fleet.xy[j, 1]), 1.0)
+            if rng.random() < 0.5:
+                fleet.charge(int(rng.integers(0, n)), 1.0)
+            g = int(rng.integers(0, n))
+            fleet.goto(g, float(fleet.xy[g, 0] + rng.normal(0.0, 1e-12)), float(fleet.xy[g, 1]) + rng.normal(), 2.0)
+        small = fleet.movers()
+        monkeypatch.setattr(kinematics, "SMALL_FLEET", 0)
+        reference = fleet.movers()
+        monkeypatch.setattr(kinematics, "SMALL_FLEET", 16)
+        assert small[0].tolist() == reference[0].tolist() and small[0].dtype == reference[0].dtype
+        assert small[1].tobytes() == reference[1].tobytes() and small[1].shape == reference[1].shape
+        found += len(small[0])
+        fleet.step(0.25)
+    assert found > 0
