@@ -69,6 +69,7 @@ class MissionLauncher:
     external_router: bool = False  # ``listen`` is an ordinary router's endpoint: connect to it, start none
     credentials: object = None  # comms.zenoh_auth.MissionCredentials: secure the router (only operators command)
     operator: str = "operator"
+    robots_per_process: int = 1  # > 1: kinematic robots share processes in groups of this many (robot_groups)
     children: list[Child] = field(default_factory=list)
     router: object = None  # the in-process router session (an open mission)
     session: object = None  # the launcher's own session: the router's, or an operator's client of the router
@@ -119,16 +120,28 @@ class MissionLauncher:
                     "--alt", repr(d.alt_m), "--speed", repr(self.speed), "--model", self.uav_model))
             drone_of = {d.robot_id: d for d in self.drones}
             origin = ",".join(repr(v) for v in self.origin)
-            for robot_id in self.robot_ids:
-                argv = self._hrt("robot", "--id", robot_id, *self._live())
-                if robot_id in drone_of:
-                    d = drone_of[robot_id]
+            for group in self.robot_groups():
+                argv = self._hrt("robot", "--id", ",".join(group), *self._live())
+                if group[0] in drone_of:
+                    d = drone_of[group[0]]
                     argv += ["--body", f"mavlink:udp:127.0.0.1:{d.companion_port}", "--sysid", str(d.sysid),
                              "--origin", origin]
-                self._spawn(robot_id, argv)
+                self._spawn(group[0] if len(group) == 1 else f"{group[0]}-{group[-1]}", argv)
         except BaseException:
             self.stop()
             raise
+
+    def robot_groups(self) -> list[list[str]]:
+        """The robots of each robot process: one each, unless ``robots_per_process`` > 1 -- then the robots on
+        kinematic bodies go in groups of that many (``hrt robot --id a,b,c``), in roster order; a drone's robot
+        node (MAVLink) always has a process of its own, and so has every robot in lockstep."""
+        per = max(1, int(self.robots_per_process))
+        if per == 1 or self.lockstep:
+            return [[r] for r in self.robot_ids]
+        flying = {d.robot_id for d in self.drones}
+        groups = [[r] for r in self.robot_ids if r in flying]
+        rest = [r for r in self.robot_ids if r not in flying]
+        return groups + [rest[k:k + per] for k in range(0, len(rest), per)]
 
     def _wait_for_world(self, world: Child, timeout_s: float = 120.0) -> None:
         from comms.live_node import codec

@@ -171,7 +171,9 @@ class ZenohBus:
         """Encode ``payload`` and put it on ``hrt/<mission>/<key>`` (the key's publisher is declared once)."""
         self._check_open()
         check_concrete_key(key)
-        data = self._encode(key, payload)
+        self._put(key, self._encode(key, payload))
+
+    def _put(self, key: str, data: bytes) -> None:
         publisher = self._publishers.get(key)
         if publisher is None:
             publisher = self.session.declare_publisher(self.prefix + key, encoding=zenoh.Encoding.APPLICATION_JSON)
@@ -231,7 +233,12 @@ class ZenohBus:
         self._check_open()
         check_concrete_key(key)
         check_timeout(timeout_s)
-        data = self._encode(key, payload)
+        return self._request(key, self._encode(key, payload), timeout_s)
+
+    def _request(self, key: str, data: bytes, timeout_s: float) -> Any | None:
+        self._check_open()
+        check_concrete_key(key)
+        check_timeout(timeout_s)
         token = next(self._tokens)
         self.session.get(
             self.prefix + key,
@@ -433,6 +440,11 @@ class ZenohBus:
         self._seq += 1
         return data
 
+    def endpoint(self, sender: str) -> "ZenohEndpoint":
+        """Another sender's handle on this bus (same session, same inbox, same pump): how one process runs
+        several robots, each publishing as itself (see :class:`ZenohEndpoint`)."""
+        return ZenohEndpoint(self, sender)
+
     def _count(
         self,
         key: str,
@@ -463,4 +475,69 @@ class ZenohBus:
             raise RuntimeError("this bus is closed")
 
 
-__all__ = ["ZenohBus", "ZenohService", "ZenohSubscription", "wire_prefix"]
+class ZenohEndpoint:
+    """One sender's handle on a shared :class:`ZenohBus` (the Zenoh twin of :class:`hrt.bus.InMemoryEndpoint`).
+
+    What it publishes and asks carries its own ``sender`` and ``seq`` in the envelope; what it subscribes to
+    and serves arrives through the shared bus's inbox, delivered by the shared :meth:`ZenohBus.pump` (which this
+    endpoint's :meth:`pump` calls). :meth:`close` closes only what it opened; the bus and its session stay.
+    """
+
+    def __init__(self, bus: ZenohBus, sender: str) -> None:
+        if not sender:
+            raise ValueError("an endpoint needs a sender id")
+        self.bus = bus
+        self.sender = sender
+        self._seq = 0
+        self._opened: list[ZenohSubscription | ZenohService] = []
+
+    @property
+    def session(self) -> zenoh.Session:
+        return self.bus.session
+
+    @property
+    def prefix(self) -> str:
+        return self.bus.prefix
+
+    @property
+    def clock(self) -> Clock:
+        return self.bus.clock
+
+    def _encode(self, key: str, payload: Any) -> bytes:
+        bus = self.bus
+        try:
+            data = bus.codec.encode(payload, self.sender, bus.clock.now_s(), self._seq)
+        except EnvelopeError as exc:
+            raise EnvelopeError(f"cannot send on {key!r}: {exc.reason}", exc.kind) from None
+        self._seq += 1
+        return data
+
+    def publish(self, key: str, payload: Any) -> None:
+        self.bus._check_open()
+        check_concrete_key(key)
+        self.bus._put(key, self._encode(key, payload))
+
+    def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False,
+                  expect: type | tuple[type, ...] | None = None) -> ZenohSubscription:
+        subscription = self.bus.subscribe(key_expr, callback, with_envelope, expect)
+        self._opened.append(subscription)
+        return subscription
+
+    def serve(self, key_expr: str, handler: Handler, with_envelope: bool = False) -> ZenohService:
+        service = self.bus.serve(key_expr, handler, with_envelope)
+        self._opened.append(service)
+        return service
+
+    def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
+        return self.bus._request(key, self._encode(key, payload), timeout_s)
+
+    def pump(self, max_items: int | None = None, timeout_s: float = 0.0) -> int:
+        return self.bus.pump(max_items, timeout_s)
+
+    def close(self) -> None:
+        for opened in self._opened:
+            opened.close()
+        self._opened.clear()
+
+
+__all__ = ["ZenohBus", "ZenohEndpoint", "ZenohService", "ZenohSubscription", "wire_prefix"]

@@ -117,6 +117,37 @@ def test_a_robot_killed_mid_mission_is_seen_gone_and_nothing_counts_twice(tmp_pa
     assert results["rescued"] > 0
 
 
+def test_robots_grouped_in_processes_are_each_themselves_and_a_killed_group_loses_each_of_its_robots(tmp_path):
+    mission = f"group{os.getpid()}"
+    argv = mission_argv(mission, free_port(), tmp_path, 160.0) + ["--robots-per-process", "3"]
+    launcher = start(argv, tmp_path / "mission.out")
+    try:
+        log_path = tmp_path / "mission.log"
+        wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 4, "pick-ups")
+        groups = {ids: pids_of_group(mission, ids) for ids in ("c000,c001,c002", "o000,o001,o002")}
+        assert all(len(p) == 1 for p in groups.values()), groups  # six robots, two processes
+        os.kill(groups["c000,c001,c002"][0], signal.SIGKILL)
+        assert launcher.wait(timeout=120) == 0, (tmp_path / "mission.out").read_text()
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        kill_all(mission)
+    log = read_log(tmp_path / "mission.log")
+    assert sorted(e.robot_id for e in log.events if e.event == "robot_joined") == [
+        "c000", "c001", "c002", "o000", "o001", "o002"]  # a token each
+    assert sorted(e.robot_id for e in log.events if e.event == "robot_left") == ["c000", "c001", "c002"]
+    results = read_json(tmp_path / "results.json")
+    check_log_against_score(log.events, results["rescued"])
+    assert results["rescued"] > 0 and results["nodes_lost"] == ["c000-c002"]
+    assert all(results["robots"][r]["states_heard"] > 0 for r in ("c000", "c001", "c002", "o000", "o001", "o002"))
+
+
+def pids_of_group(mission: str, ids: str) -> list[int]:
+    found = subprocess.run(["pgrep", "-f", "--", f"robot --id {ids} .*--mission {mission}( |$)"],
+                           capture_output=True, text=True)
+    return [int(p) for p in found.stdout.split()]
+
+
 def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tmp_path):
     mission = f"world{os.getpid()}"
     port = free_port()
@@ -170,6 +201,7 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
     (["--listen", "tcp/127.0.0.1:99999"], "port must be 1-65535"),
     (["--speed", "0"], "--speed must be a finite number > 0"),
     (["--duration", "-5"], "--duration must be a finite number > 0"),
+    (["--robots-per-process", "0"], "--robots-per-process: expected a whole number >= 1, got '0'"),
 ])
 def test_bad_input_is_one_line_and_exit_2_with_nothing_left_running(tmp_path, args, message):
     mission = f"bad{os.getpid()}"
@@ -364,3 +396,17 @@ def test_a_mission_on_an_ordinary_router_and_a_robot_id_used_twice(tmp_path):
         kill_all(mission)
     results = read_json(tmp_path / "m" / "results.json")
     assert results["rescued"] > 0 and results["nodes_lost"] == []
+
+
+@pytest.mark.parametrize("ids, extra, message", [
+    ("c000,c000", [], "--id 'c000,c000': c000 named twice"),
+    ("c000,o000", ["--body", "mavlink:udp:127.0.0.1:14999"], "several robots in one process need kinematic bodies"),
+    ("c000,c001", ["--lockstep"], "several robots in one process need kinematic bodies"),
+    ("c000,zz9", [], "robot 'zz9' is not in scenario"),
+])
+def test_a_bad_robot_group_is_one_line_and_exit_2(ids, extra, message):
+    done = subprocess.run(hrt("robot", "--id", ids, "--scenario", "3C3O-C", "--connect", f"tcp/127.0.0.1:{free_port()}",
+                              "--mission", f"badgroup{os.getpid()}", "--timeout", "1", *extra),
+                          capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr

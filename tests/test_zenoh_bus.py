@@ -318,3 +318,31 @@ def test_a_process_that_forgets_to_close_still_exits():
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=30)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "declared"
+
+
+def test_endpoints_share_one_session_and_pump_but_each_sends_as_itself(pair, pumping):
+    a, b, _ = pair
+    c1, c2 = a.endpoint("c1"), a.endpoint("c2")
+    seen = []
+    b.subscribe("robot/*/pose", lambda key, env: seen.append((key, env.sender, env.seq)), with_envelope=True)
+    asked = []
+    b.serve("world/where", lambda key, env: asked.append(env.sender) or Where(env.sender), with_envelope=True)
+    pumping(b)
+    heard = []
+    c2.subscribe("robot/c2/cmd", lambda key, payload: heard.append(payload))
+    until_linked(a, b)
+    c1.publish("robot/c1/pose", Pose(1.0, 1.0))
+    c2.publish("robot/c2/pose", Pose(2.0, 2.0))
+    c1.publish("robot/c1/pose", Pose(1.0, 2.0))
+    eventually(lambda: len(seen) == 3)
+    assert sorted(seen) == [("robot/c1/pose", "c1", 0), ("robot/c1/pose", "c1", 1), ("robot/c2/pose", "c2", 0)]
+    assert c2.request("world/where", Where("?"), 5.0) == Where("c2")  # it asks as itself too
+    assert asked == ["c2"]
+    b.publish("robot/c2/cmd", Where("go"))
+    eventually(lambda: heard, lambda: c1.pump(timeout_s=0.01))  # any handle's pump delivers to every endpoint
+    c2.close()  # closes what c2 opened, not the bus
+    b.publish("robot/c2/cmd", Where("again"))
+    c1.publish("robot/c1/pose", Pose(0.0, 0.0))
+    eventually(lambda: len(seen) == 4)
+    a.pump(timeout_s=0.2)
+    assert heard == [Where("go")] and not a.closed

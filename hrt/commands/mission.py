@@ -53,8 +53,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="time driven step by step by the world service (observers kinematic): the result is "
                              "exactly the lockstep runner's (hrt experiment) for the scenario and seed")
+    parser.add_argument("--robots-per-process", type=_per_process, default=None, metavar="N",
+                        help="kinematic robots share processes, N to a process (default: 1 up to "
+                             f"{GROUP_ABOVE} robots, else enough for about {GROUP_PROCESSES} processes); "
+                             "kill -9 of one ends all its robots")
     parser.add_argument("--uav-model", choices=("jsbsim", "point-mass", "kinematic"), default="jsbsim",
                         help="observers as JSBSim F450s or point masses behind MAVLink, or on the kinematic model")
+
+
+GROUP_ABOVE = 12  # robots: up to this many, one process each
+GROUP_PROCESSES = 8  # above it: about this many robot processes (bench/bench_mission.py acks measured why)
+
+
+def _per_process(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
+def robots_per_process(robot_count: int, asked: int | None) -> int:
+    """How many kinematic robots share a process: ``asked``, or 1 up to GROUP_ABOVE robots, else enough for
+    about GROUP_PROCESSES processes."""
+    if asked is not None:
+        return asked
+    return 1 if robot_count <= GROUP_ABOVE else -(-robot_count // GROUP_PROCESSES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -114,7 +140,8 @@ def run(args: argparse.Namespace) -> int:
                                out=args.out, external_router=args.connect is not None,
                                drones=drones, robot_ids=[r for r, _ in roster], origin=origin,
                                uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim",
-                               lockstep=args.lockstep, credentials=credentials, operator=args.operator)
+                               lockstep=args.lockstep, credentials=credentials, operator=args.operator,
+                               robots_per_process=robots_per_process(len(roster), args.robots_per_process))
     watch = MissionWatch()
     real = WallClock(1.0)
     err = sys.stderr

@@ -19,7 +19,9 @@ HELP = "run one robot (carrier, supplier or observer) of a live mission"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from hrt.commands.world import add_live_arguments
 
-    parser.add_argument("--id", required=True, dest="robot_id", help="robot id in the scenario's team (c000, s000, o000 ...)")
+    parser.add_argument("--id", required=True, dest="robot_id",
+                        help="robot id in the scenario's team (c000, s000, o000 ...), or several separated by commas: "
+                             "a group of kinematic robots in one process, each its own brain, token and keys")
     parser.add_argument("--kind", choices=("carrier", "supplier", "observer"), default=None,
                         help="its kind (checked against the scenario's team; default: from the id)")
     parser.add_argument("--body", default="kinematic", metavar="kinematic|mavlink:udp:HOST:PORT",
@@ -65,6 +67,23 @@ def parse_origin(text: str | None):
     return GeoPosition(lat, lon, alt)
 
 
+def parse_ids(text: str) -> list[str]:
+    """``--id``: one robot id, or several separated by commas (a group in one process)."""
+    from hrt.errors import UserInputError
+    from hrt.keys import check_chunk
+
+    ids = [part.strip() for part in text.split(",")]
+    try:
+        for robot_id in ids:
+            check_chunk(robot_id, "robot id")
+    except ValueError as exc:
+        raise UserInputError(f"--id {text!r}: {exc}") from None
+    twice = sorted({r for r in ids if ids.count(r) > 1})
+    if twice:
+        raise UserInputError(f"--id {text!r}: {', '.join(twice)} named twice")
+    return ids
+
+
 def run(args: argparse.Namespace) -> int:
     import logging
     import sys
@@ -77,9 +96,9 @@ def run(args: argparse.Namespace) -> int:
     from hrt.commands.world import zenoh_defaults
     from hrt.crew import beliefs_for, roster_index
     from hrt.errors import UserInputError
-    from hrt.keys import check_chunk
     from hrt.bus import typed
     from hrt.messages import MissionEnd, MissionStart, TeamAssignment
+    from hrt.robot_group import RobotGroup, decision_phase_s
     from hrt.robot_node import RobotNode
     from hrt.scenario import load_scenario
     from hrt.world_client import BusWorld, WorldUnreachable
@@ -87,18 +106,24 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     zenoh_defaults(args)
     scenario = load_scenario(args.scenario)
-    try:
-        check_chunk(args.robot_id, "robot id")
-        index, kind = roster_index(scenario, args.robot_id)
-    except ValueError as exc:
-        raise UserInputError(str(exc)) from None
-    if args.kind is not None and args.kind != kind.value:
-        raise UserInputError(f"--kind {args.kind}: robot {args.robot_id} is a {kind.value} in scenario {scenario.name!r}")
+    ids = parse_ids(args.robot_id)
+    roster = {}
+    for robot_id in ids:
+        try:
+            roster[robot_id] = roster_index(scenario, robot_id)
+        except ValueError as exc:
+            raise UserInputError(str(exc)) from None
+        kind = roster[robot_id][1]
+        if args.kind is not None and args.kind != kind.value:
+            raise UserInputError(f"--kind {args.kind}: robot {robot_id} is a {kind.value} in scenario {scenario.name!r}")
     body_kind, address = parse_body(args.body)
+    if len(ids) > 1 and (args.lockstep or body_kind != "kinematic"):
+        raise UserInputError(f"--id {args.robot_id!r}: several robots in one process need kinematic bodies "
+                             "and real time (no --lockstep, no --body mavlink)")
     if args.lockstep and body_kind != "kinematic":
         raise UserInputError("--lockstep needs a kinematic body: the world service steps every body then")
-    if body_kind == "mavlink" and kind.value != "observer":
-        raise UserInputError(f"--body {args.body}: only observers fly; {args.robot_id} is a {kind.value}")
+    if body_kind == "mavlink" and roster[ids[0]][1].value != "observer":
+        raise UserInputError(f"--body {args.body}: only observers fly; {ids[0]} is a {roster[ids[0]][1].value}")
     origin = parse_origin(args.origin) if body_kind == "mavlink" else None
     if not 1 <= args.sysid <= 255:
         raise UserInputError(f"--sysid must be within 1..255, got {args.sysid}")
@@ -107,71 +132,86 @@ def run(args: argparse.Namespace) -> int:
     stop = StopFlag().install()
     clock = MissionClock()
     real = WallClock(1.0)
-    with open_node(args, args.robot_id, clock) as (bus, presence):
+    with open_node(args, ids[0], clock) as (bus, presence):
         seen: dict[str, bool] = {}
         presence.watch(lambda node, alive: seen.__setitem__(node, alive))
         settle = real.now_s() + 0.3
         while real.now_s() < settle:  # the watch's history tells who is there already
             bus.pump(timeout_s=0.05)
-        if seen.get(args.robot_id):
-            raise UserInputError(f"robot id {args.robot_id!r} is already in use in mission {args.mission!r}")
+        for robot_id in ids:
+            if seen.get(robot_id):
+                raise UserInputError(f"robot id {robot_id!r} is already in use in mission {args.mission!r}")
         if not args.lockstep:
-            presence.announce(args.robot_id)
+            for robot_id in ids:
+                presence.announce(robot_id)
+        # each robot of a group publishes and asks as itself; a single robot uses the bus as it is
+        buses = {robot_id: bus if len(ids) == 1 else bus.endpoint(robot_id) for robot_id in ids}
         try:
-            world = BusWorld(bus, args.robot_id, timeout_s=1.0, attempts=max(1, int(args.timeout)))
+            first = BusWorld(buses[ids[0]], ids[0], timeout_s=1.0, attempts=max(1, int(args.timeout)))
         except WorldUnreachable as exc:
             raise UserInputError(f"{exc}; is `hrt world` running in mission {args.mission!r}?") from None
+        worlds = {robot_id: first if robot_id == ids[0] else
+                  BusWorld(buses[robot_id], robot_id, timeout_s=1.0, constants=first.constants) for robot_id in ids}
         if args.lockstep:
-            return _run_lockstep(args, scenario, bus, presence, world, stop, real)
+            return _run_lockstep(args, scenario, bus, presence, first, stop, real)
         start = assignment = None
         deadline = real.now_s() + args.timeout
         while (start is None or assignment is None) and not stop():
             if real.now_s() > deadline:
                 raise UserInputError(f"mission {args.mission!r} did not start within {args.timeout:g} s")
             if assignment is None:
-                reply = bus.request(keys.ASSIGNMENT, _assignment_request(args.robot_id), 1.0)
+                reply = bus.request(keys.ASSIGNMENT, _assignment_request(ids[0]), 1.0)
                 assignment = reply if isinstance(reply, TeamAssignment) else None
-            reply = bus.request(keys.WORLD_START, _assignment_request(args.robot_id), 1.0)
+            reply = bus.request(keys.WORLD_START, _assignment_request(ids[0]), 1.0)
             start = reply if isinstance(reply, MissionStart) else None
             if start is None:
                 bus.pump(timeout_s=0.1)
         if stop():
             return 0
         clock.start(start)
-        beliefs = beliefs_for(scenario, index)
-        advance = None
-        if body_kind == "kinematic":
-            from vehicles.ugv.kinematic import KinematicBody
+        nodes = []
+        closer = None
+        for robot_id in ids:
+            index, kind = roster[robot_id]
+            beliefs = beliefs_for(scenario, index)
+            advance = None
+            if body_kind == "kinematic":
+                from vehicles.ugv.kinematic import KinematicBody
 
-            rng = np.random.default_rng(np.random.SeedSequence([args.seed, index]))  # its own obstacle draws
-            body = KinematicBody(args.robot_id, kind, float(beliefs.berth_xy[0]), float(beliefs.berth_xy[1]),
-                                 beliefs.energy_per_m, clock, physics_dt_s=scenario.simulation.physics_dt_s,
-                                 world=scenario.world, sensing_range_m=beliefs.sensing_range_m, rng=rng,
-                                 safety_distance_m=scenario.simulation.safety_distance_m)
-            advance = body.advance_to
-            closer = None
-        else:
-            body, closer = _mavlink_body(args, address, origin, clock)
-            wait_until = real.now_s() + args.timeout
-            while not stop() and not np.isfinite(body.xy).all():  # its drone's first position
-                if real.now_s() > wait_until:
-                    closer()
-                    raise UserInputError(f"no position from the drone at udp:{address[0]}:{address[1]} "
-                                         f"within {args.timeout:g} s (is its `hrt uav --gcs` pointing there?)")
-                body.update()
-                bus.pump(timeout_s=0.05)
-        node = RobotNode(bus, scenario, args.robot_id, body, clock, world, assignment, advance_body=advance)
-        presence.watch(lambda n, alive: node.world_present(alive) if n == "world" else None)
+                rng = np.random.default_rng(np.random.SeedSequence([args.seed, index]))  # its own obstacle draws
+                body = KinematicBody(robot_id, kind, float(beliefs.berth_xy[0]), float(beliefs.berth_xy[1]),
+                                     beliefs.energy_per_m, clock, physics_dt_s=scenario.simulation.physics_dt_s,
+                                     world=scenario.world, sensing_range_m=beliefs.sensing_range_m, rng=rng,
+                                     safety_distance_m=scenario.simulation.safety_distance_m)
+                advance = body.advance_to
+            else:
+                body, closer = _mavlink_body(args, address, origin, clock)
+                wait_until = real.now_s() + args.timeout
+                while not stop() and not np.isfinite(body.xy).all():  # its drone's first position
+                    if real.now_s() > wait_until:
+                        closer()
+                        raise UserInputError(f"no position from the drone at udp:{address[0]}:{address[1]} "
+                                             f"within {args.timeout:g} s (is its `hrt uav --gcs` pointing there?)")
+                    body.update()
+                    bus.pump(timeout_s=0.05)
+            nodes.append(RobotNode(buses[robot_id], scenario, robot_id, body, clock, worlds[robot_id], assignment,
+                                   advance_body=advance))
+        presence.watch(lambda n, alive: [node.world_present(alive) for node in nodes] if n == "world" else None)
         ended = []
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, lambda key, end: ended.append(end)))
-        print(f"hrt robot {args.robot_id}: {kind.value} in team {node.brain.beliefs.team!r}, body {args.body}",
-              file=sys.stderr, flush=True)
+        for node in nodes:
+            print(f"hrt robot {node.robot_id}: {node.kind.value} in team {node.brain.beliefs.team!r}, body {args.body}",
+                  file=sys.stderr, flush=True)
+        sim = scenario.simulation
+        group = RobotGroup(nodes, bus, clock, sim.decision_dt_s, sim.physics_dt_s,
+                           phases_s=[decision_phase_s(node.index, scenario.team_size, sim.decision_dt_s)
+                                     for node in nodes])
         try:
-            node.run(until_s=float("inf"), should_stop=lambda: stop() or bool(ended))
+            group.run(until_s=float("inf"), should_stop=lambda: stop() or bool(ended))
         finally:
-            node.stop_safely()
+            group.stop_safely()
             bus.pump(timeout_s=0.05)
-            node.close()
+            group.close()
             if closer is not None:
                 closer()
     return 0

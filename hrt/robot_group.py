@@ -1,0 +1,88 @@
+"""Several robots of a live mission in one process: one loop over their :class:`~hrt.robot_node.RobotNode`\\ s.
+
+``hrt robot --id c000,c001,...`` runs a group. Each robot is still itself: its own brain, body, World client,
+liveliness token and keys (``robot/<id>/state``, ``.../ack``; its own sender in every envelope); what they share
+is the process, its one Zenoh session and its one loop. On two cores, fifty robot processes spend more time
+being woken and scheduled than deciding; a handful of groups answer a command to all of them sooner
+(bench/bench_mission.py ``acks`` measures both).
+
+The loop (:meth:`RobotGroup.run`) does for every robot what :meth:`RobotNode.run` does for one: advance its body
+to now, decide when its tick is due, then pump the shared bus until the next thing is due. Decision ticks are
+spread over the decision period by each robot's ``phase_s`` (:func:`decision_phase_s`), so that a group -- and a
+mission of many single robots -- does not ask the world service for fifty sensings in the same millisecond, and
+a command that arrives finds at most a robot or two in the middle of a decision.
+
+What a group changes for faults: ``kill -9`` of a group's process ends every robot in it at once (their tokens
+go together, and the world service gives back each one's tasks and victims as it does for one robot).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+
+from hrt.clock import Clock
+from hrt.robot_node import RobotNode
+
+
+def decision_phase_s(index: int, team_size: int, decision_dt_s: float) -> float:
+    """Where in the decision period robot ``index`` of ``team_size`` decides: evenly spread, in [0, dt)."""
+    if team_size <= 1:
+        return 0.0
+    return decision_dt_s * (index % team_size) / team_size
+
+
+def next_tick_s(now_s: float, phase_s: float, decision_dt_s: float) -> float:
+    """The first decision time at or after ``now_s`` on the grid ``phase_s + k * decision_dt_s``."""
+    return phase_s + math.ceil((now_s - phase_s) / decision_dt_s - 1e-9) * decision_dt_s
+
+
+class RobotGroup:
+    """Robots sharing one process, one bus and one clock, each deciding at its own phase."""
+
+    def __init__(self, nodes: Sequence[RobotNode], bus, clock: Clock, decision_dt_s: float, physics_dt_s: float,
+                 phases_s: Sequence[float] | None = None) -> None:
+        if not nodes:
+            raise ValueError("a robot group needs at least one robot")
+        self.nodes = list(nodes)
+        self.bus = bus  # the shared bus whose pump delivers to every node
+        self.clock = clock
+        self.decision_dt_s = float(decision_dt_s)
+        self.physics_dt_s = float(physics_dt_s)
+        self.phases_s = list(phases_s) if phases_s is not None else [0.0] * len(self.nodes)
+        if len(self.phases_s) != len(self.nodes):
+            raise ValueError("one phase per robot")
+
+    def run(self, until_s: float, should_stop: Callable[[], bool] = lambda: False,
+            on_pump: Callable[[], None] | None = None) -> None:
+        """Until ``until_s`` or ``should_stop()``: each robot decides every ``decision_dt_s`` at its phase, every
+        body advances at least every ``physics_dt_s``, and between those the bus is pumped (waiting on it)."""
+        dt = self.decision_dt_s
+        speed = float(getattr(self.clock, "speed", 1.0))
+        now = self.clock.now_s()
+        due = [next_tick_s(now, phase, dt) for phase in self.phases_s]
+        while not should_stop():
+            now = self.clock.now_s()
+            if now >= until_s:
+                break
+            for k, node in enumerate(self.nodes):
+                if node.advance_body is not None:
+                    node.advance_body(now)
+                if now + 1e-9 >= due[k]:
+                    node.decide()
+                    due[k] += dt
+                    if due[k] < now:  # fell behind (a slow machine): skip, do not bunch the ticks
+                        due[k] = next_tick_s(now, self.phases_s[k], dt)
+                    self.bus.pump()  # what came while it decided (a command to another robot) goes out now
+            wake_s = min(min(due), now + self.physics_dt_s)
+            self.bus.pump(timeout_s=max(0.0, (wake_s - self.clock.now_s()) / speed))
+            if on_pump is not None:
+                on_pump()
+
+    def stop_safely(self) -> None:
+        for node in self.nodes:
+            node.stop_safely()
+
+    def close(self) -> None:
+        for node in self.nodes:
+            node.close()

@@ -1,0 +1,60 @@
+"""The loop of several robots in one process: each decides at its own phase of the decision period."""
+
+from __future__ import annotations
+
+import pytest
+
+from hrt.clock import LockstepClock
+from hrt.robot_group import RobotGroup, decision_phase_s, next_tick_s
+
+
+def test_phases_spread_the_team_evenly_over_the_decision_period():
+    phases = [decision_phase_s(i, 4, 0.5) for i in range(4)]
+    assert phases == [0.0, 0.125, 0.25, 0.375]
+    assert decision_phase_s(0, 1, 0.5) == 0.0
+    assert next_tick_s(0.3, 0.125, 0.5) == 0.625
+    assert next_tick_s(0.625, 0.125, 0.5) == 0.625  # a tick due now is due now
+    assert next_tick_s(0.0, 0.25, 0.5) == 0.25
+
+
+class FakeNode:
+    def __init__(self, clock, name):
+        self.clock, self.robot_id = clock, name
+        self.decided, self.advanced = [], []
+        self.advance_body = self.advanced.append
+
+    def decide(self):
+        self.decided.append(round(self.clock.now_s(), 9))
+
+
+class SteppingBus:
+    """A bus whose wait moves lockstep time on by the timeout (nothing ever arrives)."""
+
+    def __init__(self, clock):
+        self.clock, self.waits = clock, 0
+
+    def pump(self, max_items=None, timeout_s=0.0):
+        if timeout_s > 0:
+            self.waits += 1
+            self.clock.advance(timeout_s)
+        return 0
+
+
+def test_every_robot_decides_on_its_own_grid_and_every_body_is_advanced_between():
+    clock = LockstepClock(start_s=0.1)
+    nodes = [FakeNode(clock, f"c{i}") for i in range(3)]
+    phases = [decision_phase_s(i, 3, 0.5) for i in range(3)]
+    RobotGroup(nodes, SteppingBus(clock), clock, decision_dt_s=0.5, physics_dt_s=0.1, phases_s=phases).run(until_s=1.6)
+    assert [n.decided for n in nodes] == [[0.5, 1.0, 1.5], [pytest.approx(1 / 6), pytest.approx(2 / 3),
+                                                             pytest.approx(7 / 6)],
+                                          [pytest.approx(1 / 3), pytest.approx(5 / 6), pytest.approx(4 / 3)]]
+    gaps = [b - a for a, b in zip(nodes[0].advanced, nodes[0].advanced[1:])]
+    assert max(gaps) <= 0.1 + 1e-9  # the bodies move at least every physics step, whoever decides
+
+
+def test_a_group_needs_robots_and_a_phase_each():
+    clock = LockstepClock()
+    with pytest.raises(ValueError, match="at least one robot"):
+        RobotGroup([], SteppingBus(clock), clock, 0.5, 0.1)
+    with pytest.raises(ValueError, match="one phase per robot"):
+        RobotGroup([FakeNode(clock, "a")], SteppingBus(clock), clock, 0.5, 0.1, phases_s=[0.0, 0.1])
