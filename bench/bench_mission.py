@@ -96,75 +96,144 @@ observer = {n // 5}
     return path
 
 
-def ack_latency(n: int, rounds: int = 20) -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        scenario = robots_scenario(n, folder)
+class LiveMission:
+    """A live mission of ``n`` kinematic robots at real time (``hrt mission``, secured router), and a Zenoh client
+    logged in as its operator: ``bus`` (a ZenohBus), ``clock`` (mission time, once it started). For the benches
+    that command real robot processes (this one's ``acks``, bench_console.py)."""
+
+    def __init__(self, n: int, per_process: int | None = None, speed: float = 1.0) -> None:
+        self.n, self.per_process, self.speed = n, per_process, speed
+        self.bus = self.clock = self.launcher = None
+
+    def __enter__(self) -> "LiveMission":
+        from comms.zenoh_auth import apply_settings, client_auth_settings, load_credentials
+        from hrt.messages import ConstantsRequest, MissionStart
+
+        self._tmp = tempfile.TemporaryDirectory()
+        folder = Path(self._tmp.name)
+        scenario = robots_scenario(self.n, folder)
         port = free_port()
-        mission = f"acks{port}"
+        self.mission = mission = f"acks{port}"
         state = folder / "state"  # the mission's credentials: the bench logs in as its operator
-        launcher = subprocess.Popen(hrt("mission", "--headless", "--scenario", str(scenario), "--uav-model", "kinematic",
-                                        "--speed", "1", "--duration", "3000", "--out", str(folder / "out"),
-                                        "--listen", f"tcp/127.0.0.1:{port}", "--mission", mission),
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT,
-                                    env=dict(os.environ, HRT_STATE_DIR=str(state)))
+        grouping = [] if self.per_process is None else ["--robots-per-process", str(self.per_process)]
+        self.launcher = subprocess.Popen(
+            hrt("mission", "--headless", "--scenario", str(scenario), "--uav-model", "kinematic",
+                "--speed", repr(self.speed), "--duration", "3000", "--out", str(folder / "out"),
+                "--listen", f"tcp/127.0.0.1:{port}", "--mission", mission, *grouping),
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT, env=dict(os.environ, HRT_STATE_DIR=str(state)))
+        self.out = folder / "out"
         real = WallClock(1.0)
         try:
-            bus = None
-            while bus is None:  # the launcher's router comes up a moment after it starts
-                if launcher.poll() is not None:
-                    print(f"  {n} robots: the mission did not start (exit code {launcher.returncode})")
-                    return
+            while self.bus is None:  # the launcher's router comes up a moment after it starts
+                if self.launcher.poll() is not None:
+                    raise RuntimeError(f"the mission did not start (exit code {self.launcher.returncode})")
                 try:
-                    from comms.zenoh_auth import apply_settings, client_auth_settings, load_credentials
-
                     config = client_config([f"tcp/127.0.0.1:{port}"])
                     apply_settings(config, client_auth_settings(load_credentials(state / mission / "credentials.json"),
                                                                 "operator"))
-                    bus = ZenohBus.open(config, mission, codec(), "bench", real)
+                    self.bus = ZenohBus.open(config, mission, codec(), "bench", real)
                 except Exception:
                     time.sleep(0.2)
-            heard: dict[str, float] = {}
-            acks: list[tuple[float, str, str, str]] = []
-            bus.subscribe(keys.ALL_STATES, lambda key, s: heard.__setitem__(s.robot_id, real.now_s()))
-            bus.subscribe(keys.ALL_ACKS, lambda key, a: acks.append((real.now_s(), a.command_id, a.robot_id, a.status)))
-            deadline = real.now_s() + 180
-            while len(heard) < n and real.now_s() < deadline:
-                bus.pump(timeout_s=0.2)
-            if len(heard) < n:
-                print(f"  {n} robots: only {len(heard)} came up within 180 s")
-                return
-            bus.pump(timeout_s=2.0)
-            accepted, done = [], []
-            for k in range(rounds):
-                for verb in ("pause", "resume"):
-                    cid = f"{verb}-{k}"
-                    sent = real.now_s()
-                    bus.publish(keys.robot_cmd("all"), Command(command_id=cid, verb=verb, target="all", operator="bench"))
-                    end = sent + 5.0
-                    while real.now_s() < end:
-                        bus.pump(timeout_s=0.05)
-                        got = [a for a in acks if a[1] == cid]
-                        if verb == "resume" and sum(1 for a in got if a[3] == "done") >= n:
-                            break
-                        if verb == "pause" and sum(1 for a in got if a[3] == "done") >= n:
-                            break
-                    got = [a for a in acks if a[1] == cid]
-                    accepted += [t - sent for t, _, _, s in got if s == "accepted"]
-                    if verb == "pause":
-                        done += [t - sent for t, _, _, s in got if s == "done"]
-            bus.close()
-        finally:
-            launcher.send_signal(signal.SIGINT)
+            self.states: dict[str, object] = {}
+            self.bus.subscribe(keys.ALL_STATES, lambda key, s: self.states.__setitem__(s.robot_id, s))
+            deadline = real.now_s() + 240
+            while len(self.states) < self.n and real.now_s() < deadline:
+                self.bus.pump(timeout_s=0.2)
+            if len(self.states) < self.n:
+                raise RuntimeError(f"only {len(self.states)} of {self.n} robots came up within 240 s")
+            start = None
+            while start is None:
+                start = self.bus.request(keys.WORLD_START, ConstantsRequest("bench"), 1.0)
+                start = start if isinstance(start, MissionStart) else None
+            self.clock = WallClock(start.speed, start.epoch_unix_s)
+            self.bus.pump(timeout_s=2.0)
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def robot_pids(self) -> list[int]:
+        return pids(f"robot --id .*--mission {self.mission}( |$)")
+
+    def cpu_s(self) -> dict[str, float]:
+        """CPU seconds used so far by the mission's processes, by role (to see where a round's time goes)."""
+        roles = {"robots": self.robot_pids(), "world": pids(f"world .*--mission {self.mission}( |$)"),
+                 "router": pids(f"comms.router --listen tcp/127.0.0.1:{self.mission[4:]}( |$)"),
+                 "launcher": [self.launcher.pid]}
+        used = {role: sum(cpu_of(p) for p in found) for role, found in roles.items()}
+        used["bench"] = sum(os.times()[:2])
+        return used
+
+    def __exit__(self, *_exc) -> None:
+        if self.bus is not None:
+            self.bus.close()
+            self.bus = None
+        if self.launcher is not None and self.launcher.poll() is None:
+            self.launcher.send_signal(signal.SIGINT)
             try:
-                launcher.wait(timeout=60)
+                self.launcher.wait(timeout=90)
             except subprocess.TimeoutExpired:
-                launcher.kill()
-        expected = 2 * rounds * n
-        print(f"  {n} robots: {len(accepted)} of {expected} accepted acks; send -> accepted median "
-              f"{1000 * statistics.median(accepted):.1f} ms, p99 {1000 * quantile(accepted, 0.99):.1f} ms; "
-              f"pause -> holding (done) median {1000 * statistics.median(done):.0f} ms, "
-              f"p99 {1000 * quantile(done, 0.99):.0f} ms")
+                self.launcher.kill()
+        self._tmp.cleanup()
+
+
+def pids(pattern: str) -> list[int]:
+    found = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True)
+    return [int(p) for p in found.stdout.split()]
+
+
+def cpu_of(pid: int) -> float:
+    """utime + stime of a process, in seconds (0 if it is gone)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def ack_latency(n: int, rounds: int = 20, per_process: int | None = None) -> dict:
+    """``pause all`` / ``resume all`` ``rounds`` times; per robot, send -> accepted, and the split of it: send ->
+    the ack's own stamp (the robot's side: delivery, its queue, its handling) and stamp -> arrival (the way back)."""
+    with LiveMission(n, per_process) as live:
+        bus, clock = live.bus, live.clock
+        acks: list[tuple[float, str, str, str, float]] = []
+        bus.subscribe(keys.ALL_ACKS, lambda key, e: acks.append((clock.now_s(), e.data.command_id, e.data.robot_id,
+                                                                 e.data.status, e.stamp_s)), with_envelope=True)
+        processes = len(live.robot_pids())
+        accepted, robot_side, way_back, done = [], [], [], []
+        cpu0, wall0 = live.cpu_s(), time.perf_counter()
+        for k in range(rounds):
+            for verb in ("pause", "resume"):
+                cid = f"{verb}-{k}"
+                sent = clock.now_s()
+                bus.publish(keys.robot_cmd("all"), Command(command_id=cid, verb=verb, target="all", operator="bench"))
+                end = sent + 5.0
+                while clock.now_s() < end:
+                    bus.pump(timeout_s=0.05)
+                    if sum(1 for a in acks if a[1] == cid and a[3] == "done") >= n:
+                        break
+                got = [a for a in acks if a[1] == cid]
+                accepted += [t - sent for t, _, _, s, _ in got if s == "accepted"]
+                robot_side += [stamp - sent for _, _, _, s, stamp in got if s == "accepted"]
+                way_back += [t - stamp for t, _, _, s, stamp in got if s == "accepted"]
+                if verb == "pause":
+                    done += [t - sent for t, _, _, s, _ in got if s == "done"]
+                bus.pump(timeout_s=0.3)  # let the round settle
+        wall = time.perf_counter() - wall0
+        cpu = {role: (used - cpu0[role]) / wall for role, used in live.cpu_s().items()}
+    expected = 2 * rounds * n
+    print(f"  {n} robots in {processes} processes: {len(accepted)} of {expected} accepted acks; send -> accepted "
+          f"median {ms(statistics.median(accepted))}, p99 {ms(quantile(accepted, 0.99))}, max {ms(max(accepted))} "
+          f"(robot side median {ms(statistics.median(robot_side))}, p99 {ms(quantile(robot_side, 0.99))}; way back "
+          f"median {ms(statistics.median(way_back))}, p99 {ms(quantile(way_back, 0.99))}); pause -> holding (done) "
+          f"median {ms(statistics.median(done))}, p99 {ms(quantile(done, 0.99))}", flush=True)
+    print("    CPU while measuring, in cores: " + ", ".join(f"{role} {share:.2f}" for role, share in cpu.items()),
+          flush=True)
+    return {"accepted": accepted, "done": done}
+
+
+def ms(seconds: float) -> str:
+    return f"{1000 * seconds:.1f} ms"
 
 
 def quantile(values: list[float], q: float) -> float:
@@ -174,9 +243,12 @@ def quantile(values: list[float], q: float) -> float:
 
 def main() -> None:
     os.environ.setdefault("JSBSIM_DEBUG", "0")
-    if sys.argv[1:] == ["acks"]:
-        for n in (10, 50):
-            ack_latency(n)
+    if sys.argv[1:2] == ["acks"]:
+        # acks [N[:PER_PROCESS] ...]: robot counts and, optionally, robots per process (default: hrt mission's)
+        for spec in sys.argv[2:] or ["10", "50"]:
+            n, _, per = spec.partition(":")
+            print(f"uptime: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} (load average, 1 and 5 min)", flush=True)
+            ack_latency(int(n), per_process=int(per) if per else None)
         return
     print("default mission as processes (12 processes: router, world, 3 drones, 7 robot nodes):")
     for speed in (20.0, 40.0):
