@@ -3,7 +3,9 @@
 ``hrt mission`` starts it when the mission is secured (the default): the router checks every session's user and
 password and applies the access rules of :mod:`comms.zenoh_auth` (only operators may put commands). Zenoh
 reports each refused message only in the router's own log, so this process runs with the access-control log on
-(``RUST_LOG`` is set by the launcher) and its standard output goes to a file that the launcher reads, counts
+(``RUST_LOG`` is set by the launcher). That log also has a line for every allowed message, so with
+``--credentials`` the process reads its own output (:class:`AclLogFilter`) and passes on only summaries of the
+refusals, and any other line, to its standard output: a file that the launcher reads, counts
 (:func:`comms.zenoh_auth.count_denials`) and reports to the operator on the mission log. It prints ``ready`` once
 it listens, and ends on SIGTERM or SIGINT.
 """
@@ -28,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--listen", action="append", required=True, metavar="EP")
     parser.add_argument("--credentials", default=None, metavar="FILE")
     args = parser.parse_args(argv)
+    summary = AclLogFilter.install() if args.credentials else None
     zenoh.init_log_from_env_or("error")
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
@@ -45,7 +48,68 @@ def main(argv: list[str] | None = None) -> int:
     except UserInputError as exc:
         print(f"router: error: {exc}", file=sys.stderr, flush=True)
         return 2
+    finally:
+        if summary is not None:
+            summary.close()
     return 0
+
+
+class AclLogFilter:
+    """This process's standard output and error through a pipe that a thread reads: Zenoh's access-control lines
+    become :class:`comms.zenoh_auth.AclLogSummary` counts (written every ``every_s``), everything else is passed
+    on to where the output went (the launcher's ``router.log``)."""
+
+    def __init__(self, every_s: float = 0.2) -> None:
+        from comms.zenoh_auth import AclLogSummary
+
+        self.every_s = every_s
+        self.summary = AclLogSummary()
+        self._out = os.dup(1)
+        read, write = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(write, 1)
+        os.dup2(write, 2)
+        os.close(write)
+        self._read = read
+        self._thread = threading.Thread(target=self._pump, name="acl-log", daemon=True)
+        self._thread.start()
+
+    @classmethod
+    def install(cls) -> "AclLogFilter":
+        return cls()
+
+    def _write(self, lines: list[str]) -> None:
+        if lines:
+            os.write(self._out, ("\n".join(lines) + "\n").encode())
+
+    def _pump(self) -> None:
+        import select
+        import time
+
+        pending = b""
+        last = time.monotonic()
+        while True:
+            ready, _, _ = select.select([self._read], [], [], self.every_s)
+            chunk = os.read(self._read, 1 << 16) if ready else b""
+            if ready and not chunk:
+                break  # every writer closed: the process is ending
+            pending += chunk
+            *lines, pending = pending.split(b"\n")
+            self._write([out for line in lines if (out := self.summary.feed(line.decode(errors="replace")))])
+            if time.monotonic() - last >= self.every_s:
+                last = time.monotonic()
+                self._write(self.summary.summary())
+        self._write([pending.decode(errors="replace")] if pending else [])
+        self._write(self.summary.summary())
+
+    def close(self) -> None:
+        """Write what is left: restore the real output (the pipe ends) and wait for the reader's last summary."""
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(self._out, 1)
+        os.dup2(self._out, 2)
+        self._thread.join(timeout=5.0)
 
 
 if __name__ == "__main__":

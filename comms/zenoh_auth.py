@@ -24,10 +24,11 @@ What the operator can see of refused attempts: Zenoh reports each message the AC
 own log, at TRACE level of target :data:`ACL_LOG_TARGET` ("... Username(robot) ... is unauthorized to Put
 (ingress) on hrt/m/robot/r1/cmd"), which also logs every allowed message. A router process started with
 ``RUST_LOG=`` :data:`ACL_LOG_FILTER` (and ``zenoh.init_log_from_env_or``) writes those lines to its stdout
-(where zenoh-python's log goes);
-:func:`count_denials` reads them into counts per (user, message, key) that the launcher can publish as
-mission events. The router also weighs a prefix that a session declares (a subscriber on ``hrt/m/robot/**``
-logs one put and one delete on ``hrt/m/robot``, though nothing was sent): count the keys of interest, such as
+(where zenoh-python's log goes); ``python -m comms.router`` keeps only the refusals of them
+(:class:`AclLogSummary`: counts per user and key, a summary line for each a few times a second, so that the
+log does not grow with every allowed message), and :func:`count_denials` reads either form into counts per
+(user, message, key) that the launcher can publish as mission events. The router also weighs a prefix that a
+session declares (a subscriber on ``hrt/m/robot/**`` logs one put and one delete on ``hrt/m/robot``, though nothing was sent): count the keys of interest, such as
 those ending in ``/cmd``. A session without credentials leaves nothing in the router's log (the refusal is in the
 handshake); its own ``zenoh.open`` fails.
 """
@@ -242,11 +243,60 @@ _DENIED = re.compile(r"Username\((?P<user>[^)]*)\).* is unauthorized to (?P<mess
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 
+_SUMMARY = re.compile(r"^refused user=(?P<user>\S*) message=(?P<message>[a-z ]+?) flow=(?P<flow>\w+) "
+                      r"key=(?P<key>\S+) count=(?P<count>\d+)$")
+_AUTHORIZED = " is authorized to "
+_UNAUTHORIZED = " is unauthorized to "
+
+
 def count_denials(lines: Iterable[str]) -> Counter[tuple[str, str, str]]:
-    """(user, message, key) -> how many times the router's ACL refused it, from the router's TRACE log lines."""
+    """(user, message, key) -> how many times the router's ACL refused it, from the router's log lines: Zenoh's
+    own TRACE lines, or the summary lines of :class:`AclLogSummary` (what ``python -m comms.router`` writes)."""
     counts: Counter[tuple[str, str, str]] = Counter()
     for line in lines:
+        summary = _SUMMARY.match(line) if line.startswith("refused ") else None
+        if summary is not None:
+            if summary["flow"] == "ingress":
+                counts[(summary["user"], summary["message"], summary["key"])] += int(summary["count"])
+            continue
+        if _UNAUTHORIZED not in line:
+            continue
         match = _DENIED.search(_ANSI.sub("", line))
         if match and match["flow"] == "ingress":
             counts[(match["user"], match["message"].lower(), match["key"])] += 1
     return counts
+
+
+class AclLogSummary:
+    """What a secured router keeps of Zenoh's access-control log: refusals counted, allowed messages dropped.
+
+    Zenoh 1.10 logs every message the ACL weighs, allowed or refused, at TRACE level of one target
+    (:data:`ACL_LOG_TARGET`; a log filter cannot tell them apart, and on a busy mission nearly every line is an
+    allowed one). :meth:`feed` takes the log's lines: an allowed message's line is dropped (and the ACL's other TRACE lines), a refused
+    one is counted per (user, message, flow, key), anything else (Zenoh's warnings and errors, the router's own lines)
+    is passed on. :meth:`summary` gives the counts since the last call as ``refused user=U message=M flow=F
+    key=K count=N`` lines, which :func:`count_denials` reads back: the log grows with the refused attempts'
+    distinct keys per summary, not with the mission's traffic.
+    """
+
+    def __init__(self) -> None:
+        self._counts: Counter[tuple[str, str, str, str]] = Counter()
+
+    def feed(self, line: str) -> str | None:
+        """The line to pass on (None: counted or dropped)."""
+        if _AUTHORIZED in line:
+            return None
+        if _UNAUTHORIZED in line:
+            match = _DENIED.search(_ANSI.sub("", line))
+            if match:
+                self._counts[(match["user"], match["message"].lower(), match["flow"], match["key"])] += 1
+                return None
+        if ACL_LOG_TARGET in line and " TRACE " in _ANSI.sub("", line):
+            return None  # the ACL's other chatter (its cache of permissions per key)
+        return line
+
+    def summary(self) -> list[str]:
+        lines = [f"refused user={user} message={message} flow={flow} key={key} count={n}"
+                 for (user, message, flow, key), n in sorted(self._counts.items())]
+        self._counts.clear()
+        return lines

@@ -193,3 +193,28 @@ def test_hrt_console_logs_in_with_the_operators_credentials_and_refuses_a_robots
                                  timeout=60)
     assert as_operator.returncode == 0, as_operator.stdout + as_operator.stderr
     assert "cannot reach" not in as_operator.stdout
+
+
+def test_the_routers_log_summary_keeps_refusals_counted_and_drops_allowed_messages():
+    from comms.zenoh_auth import AclLogSummary
+
+    target = "zenoh::net::routing::interceptor::access_control"
+    summary = AclLogSummary()
+    lines = [
+        f"\x1b[2mT\x1b[0m \x1b[35mTRACE\x1b[0m rx-1 \x1b[2m{target}\x1b[0m: ab on Interface(lo)+Username(robot)+"
+        "Transport(Tcp)+ab is unauthorized to Put (ingress) on hrt/m/robot/all/cmd",
+        f"T TRACE rx-1 {target}: ab on Username(robot)+ab is unauthorized to Put (ingress) on hrt/m/robot/all/cmd",
+        f"T TRACE rx-1 {target}: ab on Username(robot)+ab is unauthorized to Put (ingress) on hrt/m/robot/c1/cmd",
+        f"T TRACE rx-1 {target}: cd on Username(alice)+cd is authorized to Put (ingress) on hrt/m/robot/c1/cmd",
+        f"T TRACE rx-1 {target}: ACL (egress): caching permissions for `hrt/m/robot/c1/cmd` ...",
+        "ready",
+        "T WARN zenoh::net::runtime: something to say",
+    ]
+    passed = [out for line in lines if (out := summary.feed(line)) is not None]
+    assert passed == ["ready", "T WARN zenoh::net::runtime: something to say"]
+    written = summary.summary()
+    assert written == ["refused user=robot message=put flow=ingress key=hrt/m/robot/all/cmd count=2",
+                       "refused user=robot message=put flow=ingress key=hrt/m/robot/c1/cmd count=1"]
+    assert summary.summary() == []  # counts since the last summary
+    assert count_denials(written + lines[:1]) == {("robot", "put", "hrt/m/robot/all/cmd"): 3,
+                                                  ("robot", "put", "hrt/m/robot/c1/cmd"): 1}
