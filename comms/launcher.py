@@ -264,3 +264,17 @@ def check_port_free(endpoint: str) -> None:
             s.bind((host.strip("[]"), int(port)))
         except OSError as exc:
             raise UserInputError(f"--listen {endpoint}: the port is already taken ({exc.strerror or exc})") from None
+
+
+def check_udp_ports_free(ports: dict[int, str], hint: str = "") -> None:
+    """Every UDP port on 127.0.0.1 in ``ports`` (port -> whose) must be free (one clear line naming the first taken)."""
+    import socket
+
+    for port, whose in sorted(ports.items()):
+        if not 0 < port < 65536:
+            raise UserInputError(f"{whose}: udp port {port} is out of range 1-65535{hint}")
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError as exc:
+                raise UserInputError(f"{whose}: udp port {port} is already taken ({exc.strerror or exc}){hint}") from None

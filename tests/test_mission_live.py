@@ -410,3 +410,21 @@ def test_a_bad_robot_group_is_one_line_and_exit_2(ids, extra, message):
                           capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert done.returncode == 2, done.stderr
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+
+
+def test_a_drone_port_already_taken_is_named_and_the_offset_moves_the_drones(tmp_path):
+    import socket
+
+    mission = f"udp{os.getpid()}"
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+        offset = port - 14600 - 1  # the second drone's companion link would take it
+        done = subprocess.run(hrt("mission", "--headless", "--out", str(tmp_path), "--mission", mission,
+                                  "--listen", f"tcp/127.0.0.1:{free_port()}", "--drone-port-offset", str(offset)),
+                              capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 2
+    assert done.stderr.strip() == (f"hrt mission: error: drone o001's companion link: udp port {port} is already "
+                                   "taken (Address already in use) (another mission's drones? --drone-port-offset N "
+                                   "moves them)")
+    assert processes_of(mission) == []

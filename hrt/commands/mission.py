@@ -53,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="time driven step by step by the world service (observers kinematic): the result is "
                              "exactly the lockstep runner's (hrt experiment) for the scenario and seed")
+    parser.add_argument("--drone-port-offset", type=int, default=0, metavar="N",
+                        help=f"add N to the drones' UDP ports (companion {DRONE_COMPANION_PORT}+k, ground stations "
+                             f"{DRONE_VEHICLE_PORT}+k), so that missions with drones can run side by side")
     parser.add_argument("--robots-per-process", type=_per_process, default=None, metavar="N",
                         help="kinematic robots share processes, N to a process (default: 1 up to "
                              f"{GROUP_ABOVE} robots, else enough for about {GROUP_PROCESSES} processes); "
@@ -88,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
 
     import msgspec
 
-    from comms.launcher import DroneSpec, MissionLauncher, check_port_free
+    from comms.launcher import DroneSpec, MissionLauncher, check_port_free, check_udp_ports_free
     from comms.live_node import codec
     from comms.zenoh_bus import ZenohBus
     from hrt import keys
@@ -127,9 +130,13 @@ def run(args: argparse.Namespace) -> int:
             if kind.value == "observer":
                 k = len(drones)
                 lat, lon, _ = frame.to_lat_lon_alt(float(shelter[i, 1]), float(shelter[i, 0]), 0.0)
-                drones.append(DroneSpec(robot_id, sysid=k + 1, companion_port=DRONE_COMPANION_PORT + k,
-                                        vehicle_port=DRONE_VEHICLE_PORT + k, lat_deg=lat, lon_deg=lon,
-                                        alt_m=DEFAULT_ALT_M))
+                drones.append(DroneSpec(robot_id, sysid=k + 1,
+                                        companion_port=DRONE_COMPANION_PORT + args.drone_port_offset + k,
+                                        vehicle_port=DRONE_VEHICLE_PORT + args.drone_port_offset + k, lat_deg=lat,
+                                        lon_deg=lon, alt_m=DEFAULT_ALT_M))
+        check_udp_ports_free({**{d.companion_port: f"drone {d.robot_id}'s companion link" for d in drones},
+                              **{d.vehicle_port: f"drone {d.robot_id}'s ground-station port" for d in drones}},
+                             hint=" (another mission's drones? --drone-port-offset N moves them)")
     credentials = None if args.open else _credentials(args)
     args.out.mkdir(parents=True, exist_ok=True)
     log_path = args.out / "mission.log"
