@@ -101,8 +101,11 @@ class LiveMission:
     logged in as its operator: ``bus`` (a ZenohBus), ``clock`` (mission time, once it started). For the benches
     that command real robot processes (this one's ``acks``, bench_console.py)."""
 
-    def __init__(self, n: int, per_process: int | None = None, speed: float = 1.0) -> None:
+    def __init__(self, n: int, per_process: int | None = None, speed: float = 1.0, scenario: str | None = None,
+                 duration_s: float = 3000.0) -> None:
+        """``n`` robots of bench_mission's scenario for ``n``, or of ``scenario`` (a name or file: ``n`` its team)."""
         self.n, self.per_process, self.speed = n, per_process, speed
+        self.scenario, self.duration_s = scenario, duration_s
         self.bus = self.clock = self.launcher = None
 
     def __enter__(self) -> "LiveMission":
@@ -111,14 +114,14 @@ class LiveMission:
 
         self._tmp = tempfile.TemporaryDirectory()
         folder = Path(self._tmp.name)
-        scenario = robots_scenario(self.n, folder)
+        scenario = self.scenario or robots_scenario(self.n, folder)
         port = free_port()
         self.mission = mission = f"acks{port}"
         state = folder / "state"  # the mission's credentials: the bench logs in as its operator
         grouping = [] if self.per_process is None else ["--robots-per-process", str(self.per_process)]
         self.launcher = subprocess.Popen(
             hrt("mission", "--headless", "--scenario", str(scenario), "--uav-model", "kinematic",
-                "--speed", repr(self.speed), "--duration", "3000", "--out", str(folder / "out"),
+                "--speed", repr(self.speed), "--duration", repr(self.duration_s), "--out", str(folder / "out"),
                 "--listen", f"tcp/127.0.0.1:{port}", "--mission", mission, *grouping),
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT, env=dict(os.environ, HRT_STATE_DIR=str(state)))
         self.out = folder / "out"
@@ -135,7 +138,9 @@ class LiveMission:
                 except Exception:
                     time.sleep(0.2)
             self.states: dict[str, object] = {}
-            self.bus.subscribe(keys.ALL_STATES, lambda key, s: self.states.__setitem__(s.robot_id, s))
+            self.history: list[object] = []  # every state heard, in order
+            self.bus.subscribe(keys.ALL_STATES, lambda key, s: (self.states.__setitem__(s.robot_id, s),
+                                                                self.history.append(s)))
             deadline = real.now_s() + 240
             while len(self.states) < self.n and real.now_s() < deadline:
                 self.bus.pump(timeout_s=0.2)
