@@ -9,7 +9,8 @@ both ways and prints, for ground robots only (carriers and suppliers; observers 
 * for the lockstep runner, both exactly (every physics step) and as the live figure is made: from positions
   sampled at the decision ticks and interpolated on a 0.1 s grid (a live robot publishes its state once a tick).
 
-Run: ``python bench/bench_reflex.py [SPEED]`` (about 2 minutes at the default 4x). Prints; asserts nothing.
+Run: ``python bench/bench_reflex.py [SPEED] [RUNS]`` (about 5 minutes at the default 4x and 2 live runs of each).
+Prints; asserts nothing.
 """
 
 from __future__ import annotations
@@ -57,8 +58,8 @@ class SampledTrial(Trial):
 
 
 def closest_from_samples(samples: dict[str, list[tuple[float, float, float]]], safety_m: float):
-    """(closest distance, share of grid times with a pair closer than ``safety_m``) from per-robot (t, x, y)
-    samples interpolated on a GRID_S grid (each robot only within the times it covers)."""
+    """(closest distance, share of grid times with a pair closer than ``safety_m``, mission time of the closest)
+    from per-robot (t, x, y) samples interpolated on a GRID_S grid (each robot only within the times it covers)."""
     tracks = {r: np.array(sorted(v)) for r, v in samples.items() if len(v) >= 2}
     start = min(t[0, 0] for t in tracks.values())
     end = max(t[-1, 0] for t in tracks.values())
@@ -69,15 +70,16 @@ def closest_from_samples(samples: dict[str, list[tuple[float, float, float]]], s
         ys.append(np.interp(grid, t[:, 0], t[:, 2]))
         ok.append((grid >= t[0, 0]) & (grid <= t[-1, 0]))
     xs, ys, ok = np.array(xs), np.array(ys), np.array(ok)
-    closest, below = float("inf"), 0
+    closest, below, when = float("inf"), 0, float("nan")
     for k in range(len(grid)):
         here = ok[:, k]
         if here.sum() < 2:
             continue
         d = min_separation_m(np.stack([xs[here, k], ys[here, k]], axis=1))
-        closest = min(closest, d)
+        if d < closest:
+            closest, when = d, float(grid[k])
         below += d < safety_m
-    return closest, below / max(1, len(grid))
+    return closest, below / max(1, len(grid)), when
 
 
 def live_samples(scenario_path: str, n: int, seed_note: str, speed: float, duration_s: float):
@@ -92,29 +94,30 @@ def live_samples(scenario_path: str, n: int, seed_note: str, speed: float, durat
     return samples
 
 
-def compare(name: str, path: str, speed: float, duration_s: float) -> None:
+def compare(name: str, path: str, speed: float, duration_s: float, runs: int) -> None:
     scenario = load_scenario(path).with_duration(duration_s)
     safety = scenario.simulation.safety_distance_m
     trial = SampledTrial(scenario, 0)
     trial.run()
-    lock_closest, lock_below = closest_from_samples(trial.samples, safety)
+    lock_closest, lock_below, _ = closest_from_samples(trial.samples, safety)
     print(f"{name}: {int(trial.ground.sum())} ground robots, {duration_s:g} s, seed 0, safety distance {safety:g} m",
           flush=True)
     print(f"  lockstep runner: closest {trial.ground_min_m:.2f} m (every physics step), {lock_closest:.2f} m from "
           f"the decision ticks; a pair under {safety:g} m {100 * lock_below:.1f} % of the time", flush=True)
-    for run in range(2):
+    for run in range(runs):
         print(f"  uptime: {os.getloadavg()[0]:.2f}", flush=True)
         samples = live_samples(path, scenario.team_size, "0", speed, duration_s)
-        live_closest, live_below = closest_from_samples(samples, safety)
-        print(f"  live at {speed:g}x, run {run + 1}: closest {live_closest:.2f} m from the decision ticks; a pair "
-              f"under {safety:g} m {100 * live_below:.1f} % of the time", flush=True)
+        live_closest, live_below, when = closest_from_samples(samples, safety)
+        print(f"  live at {speed:g}x, run {run + 1}: closest {live_closest:.2f} m from the decision ticks (at "
+              f"{when:.0f} s); a pair under {safety:g} m {100 * live_below:.1f} % of the time", flush=True)
 
 
 def main() -> None:
     speed = float(sys.argv[1]) if len(sys.argv) > 1 else 4.0
+    runs = int(sys.argv[2]) if len(sys.argv) > 2 else 2
     with tempfile.TemporaryDirectory() as tmp:
-        compare("6C (the paper's six carriers)", "6C", speed, 200.0)
-        compare("20 robots (16 carriers, 4 observers)", str(robots_scenario(20, Path(tmp))), speed, 200.0)
+        compare("6C (the paper's six carriers)", "6C", speed, 200.0, runs)
+        compare("20 robots (16 carriers, 4 observers)", str(robots_scenario(20, Path(tmp))), speed, 200.0, runs)
 
 
 if __name__ == "__main__":

@@ -162,6 +162,8 @@ class Sighting(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     needs_supply: tuple[bool, ...]
     gone_ids: tuple[int, ...]
     robots_xy_m: tuple[tuple[float, float], ...] = ()  # other robots near it, nearest first (last known places)
+    robots_v_m_s: tuple[tuple[float, float], ...] = ()  # their velocities then, in the same order (empty: unknown)
+    robots_age_s: tuple[float, ...] = ()  # how old each of those places is (mission seconds)
 
 
 Rule = Literal["pick_up", "supply", "drop_off", "restock", "recharge"]

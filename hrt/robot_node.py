@@ -179,7 +179,7 @@ class RobotNode:
                 self.bus.publish(keys.LOG, MissionEvent(event="world_back", stamp_s=self.clock.now_s(),
                                                         robot_id=self.robot_id))
             if hasattr(self.body, "set_neighbours"):  # a kinematic body's reflex keeps clear of them
-                self.body.set_neighbours(sighting.robots_xy_m)
+                self.body.set_neighbours(sighting.robots_xy_m, sighting.robots_v_m_s, sighting.robots_age_s)
             self.brain.inbox.sensed = Sensed.of(sighting)
             self.brain.tick()
             self.decisions += 1

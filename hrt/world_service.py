@@ -187,20 +187,25 @@ class WorldService:
         if not all(math.isfinite(v) for v in (request.x_m, request.y_m, request.range_m)) or request.range_m < 0:
             return None
         [(waiting, gone)] = self.world.sense(np.array([[request.x_m, request.y_m]]), np.array([request.range_m]))
-        return msgspec.structs.replace(sighting_of(self.world, waiting, gone),
-                                       robots_xy_m=self._robots_near(request.robot_id, request.x_m, request.y_m))
+        xy, v, age = self._robots_near(request.robot_id, request.x_m, request.y_m)
+        return msgspec.structs.replace(sighting_of(self.world, waiting, gone), robots_xy_m=xy, robots_v_m_s=v,
+                                       robots_age_s=age)
 
-    def _robots_near(self, robot_id: str, x_m: float, y_m: float) -> tuple[tuple[float, float], ...]:
-        """The other ground robots within NEIGHBOURS_M of (x, y), nearest first, where they last said they were
-        (what a robot's own collision reflex keeps clear of; flying robots are above the ground ones)."""
+    def _robots_near(self, robot_id: str, x_m: float, y_m: float):
+        """The other ground robots within NEIGHBOURS_M of (x, y), nearest first: where they last said they were,
+        their velocity then, and how old that is (what a robot's own collision reflex keeps clear of; flying
+        robots are above the ground ones). A state is up to a decision tick old: the reflex keeps clear of both
+        where the robot was and where it would be had it gone on (vehicles/ugv/kinematic.py)."""
+        now = self.clock.now_s()
         near = []
         for other, s in self.states.items():
             if other == robot_id or s.z_m > 1.0:
                 continue
             d = math.hypot(s.x_m - x_m, s.y_m - y_m)
             if d <= NEIGHBOURS_M:
-                near.append((d, (s.x_m, s.y_m)))
-        return tuple(xy for _, xy in sorted(near))
+                near.append((d, (s.x_m, s.y_m), (s.vx_m_s, s.vy_m_s), max(0.0, now - s.stamp_s)))
+        near.sort(key=lambda n: n[0])
+        return tuple(n[1] for n in near), tuple(n[2] for n in near), tuple(n[3] for n in near)
 
     def _on_rule(self, key: str, r: RuleRequest) -> RuleReply:
         if self.ended is not None:

@@ -125,3 +125,21 @@ def test_a_robot_in_a_conflict_publishes_its_safety_need_from_the_nearest_robot(
                                                 xy=((x, y), (x + 0.75, y)), heading=((0.0, 1.0), (0.0, -1.0)))
     # 0.75 m away against a safety distance of 1.5 m: the safety need half met (hrt.needs.needs_levels)
     assert node.state().needs["safety"] == pytest.approx(0.5)
+
+
+def test_the_world_names_a_robots_neighbours_nearest_first_with_their_velocities_and_how_old_that_is():
+    import msgspec
+
+    live = LiveInProcess(load_scenario("6C").with_duration(60.0), seed=0)
+    live.run(1.0)
+    service, now = live.service, live.clock.now_s()
+    for robot_id, state in list(service.states.items()):
+        service.states[robot_id] = msgspec.structs.replace(state, x_m=100.0, y_m=100.0)  # all far away
+    c001 = service.states["c001"]
+    service.states["c001"] = msgspec.structs.replace(c001, x_m=3.0, y_m=0.0, vx_m_s=1.0, vy_m_s=-0.5,
+                                                     stamp_s=now - 0.4)
+    service.states["c002"] = msgspec.structs.replace(c001, robot_id="c002", x_m=0.0, y_m=6.0, vx_m_s=2.0, vy_m_s=0.0,
+                                                     stamp_s=now - 30.0)  # long silent
+    xy, v, age = service._robots_near("c000", 0.0, 0.0)
+    assert xy == ((3.0, 0.0), (0.0, 6.0)) and v == ((1.0, -0.5), (2.0, 0.0))
+    assert age == (pytest.approx(0.4), pytest.approx(30.0))

@@ -75,3 +75,28 @@ def test_a_body_keeps_clear_of_the_robots_it_is_told_of_and_gets_past_them():
         clock.advance(0.25)
         body.advance_to()
     assert math.hypot(body.xy[0], body.xy[1]) < 1e-6  # straight back through where the other stood
+
+
+def test_a_neighbour_seen_moving_is_kept_clear_of_where_it_was_and_where_it_would_be_going_on():
+    from hrt.clock import LockstepClock
+    from hrt.capabilities import RobotKind as Kind
+    from vehicles.ugv.kinematic import GHOST_HORIZON_S, GHOSTS, KinematicBody
+
+    clock = LockstepClock()
+    body = KinematicBody("c000", Kind.CARRIER, 0.0, 0.0, 0.0, clock, physics_dt_s=0.1, safety_distance_m=1.5)
+    # the first seen 0.2 s ago moving at -2 m/s; the second's velocity is not known
+    body.set_neighbours([(10.0, 0.0), (0.0, 8.0)], [(-2.0, 0.0)], [0.2])
+    going_on = 1 + GHOSTS  # the fleet's row of the first neighbour, going on
+    assert body.fleet.xy[going_on].tolist() == pytest.approx([10.0 - 2.0 * 0.2, 0.0])
+    clock.advance(0.5)
+    body.advance_to()
+    # placed before each step: after five steps of 0.1 s, where it would be 0.2 + 0.4 s after it was seen
+    assert body.fleet.xy[going_on].tolist() == pytest.approx([10.0 - 2.0 * 0.6, 0.0])
+    assert body.fleet.xy[1].tolist() == [10.0, 0.0]  # and where it was, in case it stopped
+    assert body.fleet.xy[2].tolist() == [0.0, 8.0]  # no velocity: it stands where it was seen, once
+    assert body.fleet.xy[going_on + 1][0] > 1e5  # parked: out of everyone's way
+    clock.advance(5.0)
+    body.advance_to()
+    assert body.fleet.xy[going_on].tolist() == pytest.approx([10.0 - 2.0 * GHOST_HORIZON_S, 0.0])  # no further
+    body.set_neighbours([(3.0, 3.0)], [(1.0, 1.0)], [0.0])  # news of it: from there, from now
+    assert body.fleet.xy[1].tolist() == [3.0, 3.0] and body.fleet.xy[going_on].tolist() == [3.0, 3.0]

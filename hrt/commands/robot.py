@@ -200,6 +200,7 @@ def run(args: argparse.Namespace) -> int:
         ended = []
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, lambda key, end: ended.append(end)))
         for node in nodes:
+            node.publish_state()  # where it stands, before its first decision: the others' reflexes keep clear of it
             print(f"hrt robot {node.robot_id}: {node.kind.value} in team {node.brain.beliefs.team!r}, body {args.body}",
                   file=sys.stderr, flush=True)
         sim = scenario.simulation
