@@ -1,76 +1,95 @@
-"""Interrupt latency of the console against the fake mission of the tests: from the console's send of ``pause all``
-to each targeted robot's ``accepted`` ack arriving back at the console, at 10 and 50 fake robots, over real Zenoh
-on loopback (the fake mission is one thread of this process with its own session, acting as the router).
+"""Interrupt latency of the console against a live mission of real robot processes (``hrt mission``, secured
+router, kinematic robots, real time): the console's engine (:class:`human_interface.session.OperatorSession`,
+logged in as the mission's operator) sends ``pause all``, then ``resume all``, ``ROUNDS`` times at 10 and 50
+robots; per pause, for every targeted robot:
 
-Not the live mission: the fake robots answer from one Python thread, in the same process as the console (so they
-share its interpreter lock). ``hrt mission``'s robots are separate processes; measure those once it lands.
+* send -> its ``accepted`` ack at the console;
+* send -> it holds: its ``done`` ack of the pause (the robot says it stands still), and the last robot of the round
+  to do so (issue 8's target: all 50 holding within 1 s of mission time);
+* send -> the first state it publishes showing it paused and still (states go out once per decision tick, so this
+  one includes up to half a second of waiting for the next tick).
 
-    python bench/bench_console.py [ROUNDS]
+The mission is bench_mission.py's (:class:`bench_mission.LiveMission`: 80 % carriers, 20 % observers, robots
+grouped in processes as ``hrt mission`` does by default).
+
+    python bench/bench_console.py [ROUNDS] [N[:PER_PROCESS] ...]
 """
 
 from __future__ import annotations
 
+import math
+import os
 import statistics
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from console_harness import FakeMission  # noqa: E402
-from zenoh_harness import free_tcp_endpoint  # noqa: E402
+from bench_mission import SETTLE_S, LiveMission, quantile  # noqa: E402
 
-from comms.zenoh_bus import ZenohBus  # noqa: E402
-from comms.zenoh_config import build_config  # noqa: E402
-from hrt.clock import WallClock  # noqa: E402
-from hrt.envelope import EnvelopeCodec  # noqa: E402
-from hrt.messages import MESSAGE_TYPES, Ack  # noqa: E402
+from hrt import keys  # noqa: E402
+from hrt.messages import Ack, RobotState  # noqa: E402
 from human_interface.commands import Order  # noqa: E402
 from human_interface.session import OperatorSession  # noqa: E402
 
 
-def measure(robot_count: int, rounds: int) -> list[float]:
-    endpoint = free_tcp_endpoint()
-    clock = WallClock()
-    robots = {f"r{i:02d}": ("carrier", "supplier", "observer")[i % 3] for i in range(robot_count)}
-    latencies_ms: list[float] = []
-    with FakeMission(robots, listen=endpoint):
-        config = build_config(mode="client", connect=[endpoint])
-        with ZenohBus.open(config, "default", EnvelopeCodec(MESSAGE_TYPES), sender="bench", clock=clock) as bus:
-            session = OperatorSession(bus, "bench", emit=lambda _line: None, clock=clock)
-            while len(session.snapshot.states) < robot_count:
-                session.poll(timeout_s=0.05)
-            arrived: dict[str, float] = {}
-            sent_at = [0.0]
-            current = [""]
+def measure(n: int, rounds: int, per_process: int | None) -> dict[str, list[float]]:
+    figures: dict[str, list[float]] = {"accepted": [], "holding": [], "last holding": [], "state shows it": []}
+    with LiveMission(n, per_process) as live:
+        clock = live.clock
+        session = OperatorSession(live.bus, "operator", emit=lambda _line: None, clock=clock)
+        while len(session.snapshot.states) < n:
+            session.poll(timeout_s=0.05)
+        current = {"id": "", "sent": 0.0, "verb": ""}
+        accepted: dict[str, float] = {}
+        done: dict[str, float] = {}
+        shown: dict[str, float] = {}
 
-            def on_ack(_key: str, ack: object) -> None:
-                if isinstance(ack, Ack) and ack.command_id == current[0] and ack.status == "accepted":
-                    arrived.setdefault(ack.robot_id, clock.now_s())
+        def on_ack(_key: str, ack: object) -> None:
+            if isinstance(ack, Ack) and ack.command_id == current["id"]:
+                (accepted if ack.status == "accepted" else done).setdefault(ack.robot_id, clock.now_s())
 
-            bus.subscribe("robot/*/ack", on_ack)
-            for _ in range(rounds):
-                for verb in ("pause", "resume"):
-                    arrived.clear()
-                    sent_at[0] = clock.now_s()
-                    current[0] = session.send(Order(verb, "all"))
-                    deadline = sent_at[0] + 5.0
-                    while len(arrived) < robot_count and clock.now_s() < deadline:
-                        session.poll(timeout_s=0.01)
-                    if verb == "pause":
-                        latencies_ms += [1000 * (t - sent_at[0]) for t in arrived.values()]
-                        latencies_ms += [float("inf")] * (robot_count - len(arrived))
-            session.close()
-    return latencies_ms
+        def on_state(_key: str, state: object) -> None:
+            if (isinstance(state, RobotState) and current["verb"] == "pause" and state.stamp_s >= current["sent"]
+                    and state.operator_mode == "paused" and math.hypot(state.vx_m_s, state.vy_m_s) == 0.0):
+                shown.setdefault(state.robot_id, clock.now_s())
+
+        live.bus.subscribe(keys.ALL_ACKS, on_ack)
+        live.bus.subscribe(keys.ALL_STATES, on_state)
+        for _ in range(rounds):
+            for verb in ("pause", "resume"):
+                accepted.clear(), done.clear(), shown.clear()
+                current["sent"], current["verb"] = clock.now_s(), verb
+                current["id"] = session.send(Order(verb, "all"))
+                deadline = current["sent"] + 5.0
+                while clock.now_s() < deadline and (len(done) < n or (verb == "pause" and len(shown) < n)):
+                    session.poll(timeout_s=0.01)
+                if verb == "pause":
+                    sent = current["sent"]
+                    figures["accepted"] += [accepted.get(r, math.inf) - sent for r in live.states]
+                    figures["holding"] += [done.get(r, math.inf) - sent for r in live.states]
+                    figures["last holding"].append(max(done.get(r, math.inf) for r in live.states) - sent)
+                    figures["state shows it"] += [shown.get(r, math.inf) - sent for r in live.states]
+                session.poll(timeout_s=SETTLE_S)
+        processes = len(live.robot_pids())
+        session.close()
+    figures["processes"] = [processes]
+    return figures
 
 
 def main() -> None:
-    rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 30
-    print(f"pause all -> every robot's accepted ack at the console, {rounds} rounds, fake mission in-process")
-    for robot_count in (10, 50):
-        values = sorted(measure(robot_count, rounds))
-        p99 = values[min(len(values) - 1, int(0.99 * len(values)))]
-        print(f"{robot_count:3d} robots: median {statistics.median(values):6.2f} ms, p99 {p99:6.2f} ms, "
-              f"max {values[-1]:6.2f} ms ({len(values)} acks)")
+    rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 20
+    specs = sys.argv[2:] or ["10", "50"]
+    print(f"pause all from the console's engine -> every robot, {rounds} rounds, live robots at 1x real time")
+    for spec in specs:
+        n, _, per = spec.partition(":")
+        print(f"uptime: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} (load average, 1 and 5 min)", flush=True)
+        f = measure(int(n), rounds, int(per) if per else None)
+        line = ", ".join(f"{what} median {1000 * statistics.median(v):.1f} ms p99 {1000 * quantile(v, 0.99):.1f} ms"
+                         for what, v in f.items() if what not in ("processes", "last holding"))
+        print(f"{int(n):3d} robots in {f['processes'][0]} processes: {line}; all {n} holding after median "
+              f"{1000 * statistics.median(f['last holding']):.0f} ms, max {1000 * max(f['last holding']):.0f} ms "
+              f"of mission time", flush=True)
 
 
 if __name__ == "__main__":

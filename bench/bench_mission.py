@@ -182,6 +182,9 @@ class LiveMission:
         self._tmp.cleanup()
 
 
+SETTLE_S = 1.0  # between commands: an operator's interrupts are seconds apart, not a stream
+
+
 def pids(pattern: str) -> list[int]:
     found = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True)
     return [int(p) for p in found.stdout.split()]
@@ -223,7 +226,7 @@ def ack_latency(n: int, rounds: int = 20, per_process: int | None = None) -> dic
                 way_back += [t - stamp for t, _, _, s, stamp in got if s == "accepted"]
                 if verb == "pause":
                     done += [t - sent for t, _, _, s, _ in got if s == "done"]
-                bus.pump(timeout_s=0.3)  # let the round settle
+                bus.pump(timeout_s=SETTLE_S)  # let the round settle: the world logs every ack (2 per robot)
         wall = time.perf_counter() - wall0
         cpu = {role: (used - cpu0[role]) / wall for role, used in live.cpu_s().items()}
     expected = 2 * rounds * n
