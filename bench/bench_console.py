@@ -70,7 +70,9 @@ def measure(n: int, rounds: int, per_process: int | None) -> dict[str, list[floa
                     figures["holding"] += [done.get(r, math.inf) - sent for r in live.states]
                     figures["last holding"].append(max(done.get(r, math.inf) for r in live.states) - sent)
                     figures["state shows it"] += [shown.get(r, math.inf) - sent for r in live.states]
-                session.poll(timeout_s=SETTLE_S)
+                settle = clock.now_s() + SETTLE_S
+                while clock.now_s() < settle:
+                    session.poll(timeout_s=0.05)
         processes = len(live.robot_pids())
         session.close()
     figures["processes"] = [processes]

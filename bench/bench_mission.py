@@ -226,7 +226,9 @@ def ack_latency(n: int, rounds: int = 20, per_process: int | None = None) -> dic
                 way_back += [t - stamp for t, _, _, s, stamp in got if s == "accepted"]
                 if verb == "pause":
                     done += [t - sent for t, _, _, s, _ in got if s == "done"]
-                bus.pump(timeout_s=SETTLE_S)  # let the round settle: the world logs every ack (2 per robot)
+                settle = clock.now_s() + SETTLE_S  # let the round settle: the world logs every ack (2 per robot)
+                while clock.now_s() < settle:
+                    bus.pump(timeout_s=0.05)
         wall = time.perf_counter() - wall0
         cpu = {role: (used - cpu0[role]) / wall for role, used in live.cpu_s().items()}
     expected = 2 * rounds * n
