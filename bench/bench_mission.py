@@ -5,11 +5,15 @@
    speed is kept up when every robot made its decisions on time: the figure is the share of the decision ticks
    (2 Hz of mission time) that each robot published, the worst robot's; and the rescued count beside the
    lockstep runner's for the same scenario and seed.
-2. Command-to-ack latency at 10 and 50 robots (kinematic, real time): ``pause all`` then ``resume all``,
-   20 times each, sent by a Zenoh client; for every targeted robot, the time from the send to its ``accepted``
-   ack (median, p99), and to its ``done`` ack of the pause (it stands still).
+2. Command-to-ack latency at 10 and 50 robots (kinematic, real time, the secured router, robots grouped in
+   processes as ``hrt mission`` does by default): ``pause all`` then ``resume all``, 20 times each a second
+   apart, sent by a Zenoh client logged in as the operator; for every targeted robot, the time from the send to
+   its ``accepted`` ack (median, p99), split at the ack's own stamp into the robot's side and the way back, and to
+   its ``done`` ack of the pause (it stands still); and the CPU each role of the mission used meanwhile.
 
-Run: ``python bench/bench_mission.py`` (about 3 minutes on 2 cores). Prints the figures; asserts nothing.
+Run: ``python bench/bench_mission.py`` (about 5 minutes on 2 cores), or ``python bench/bench_mission.py acks
+[N[:PER_PROCESS] ...]`` for the latency alone (``50:1``: fifty robot processes). Prints the figures and the load
+average; asserts nothing.
 """
 
 from __future__ import annotations
