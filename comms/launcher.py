@@ -165,7 +165,9 @@ class MissionLauncher:
 
         log_path = self.out / "logs" / "router.log"
         log_path.parent.mkdir(parents=True, exist_ok=True)
-        env = dict(os.environ, RUST_LOG=ACL_LOG_FILTER, PYTHONUNBUFFERED="1", HRT_LAUNCHER_PID=str(os.getpid()))
+        # NO_COLOR: plain log lines (fewer bytes for the router to write and to read back)
+        env = dict(os.environ, RUST_LOG=ACL_LOG_FILTER, NO_COLOR="1", PYTHONUNBUFFERED="1",
+                   HRT_LAUNCHER_PID=str(os.getpid()))
         with open(log_path, "wb") as out:
             process = subprocess.Popen([sys.executable, "-m", "comms.router", "--listen", self.listen,
                                         "--credentials", str(self.credentials.path)],

@@ -54,6 +54,20 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+PIPE_BYTES = 1 << 20
+
+
+def _widen(fd: int) -> None:
+    """Give the pipe room for a burst of log lines (Zenoh writes its log from its routing threads: a full pipe
+    would hold them up until the reader caught up). Linux only; elsewhere the default size stays."""
+    import fcntl
+
+    try:
+        fcntl.fcntl(fd, getattr(fcntl, "F_SETPIPE_SZ", 1031), PIPE_BYTES)
+    except OSError:
+        pass
+
+
 class AclLogFilter:
     """This process's standard output and error through a pipe that a thread reads: Zenoh's access-control lines
     become :class:`comms.zenoh_auth.AclLogSummary` counts (written every ``every_s``), everything else is passed
@@ -66,6 +80,7 @@ class AclLogFilter:
         self.summary = AclLogSummary()
         self._out = os.dup(1)
         read, write = os.pipe()
+        _widen(write)
         sys.stdout.flush()
         sys.stderr.flush()
         os.dup2(write, 1)

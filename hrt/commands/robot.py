@@ -7,13 +7,17 @@ through :class:`comms.mavlink_body.MavlinkBody`, the mission origin given by ``-
 
 The node asks the world service for the mission constants and its team, waits for mission time to start, then
 runs until the world says the mission is over (or SIGTERM/SIGINT), leaving its body holding.
+
+``--id c000,c001,c002`` runs several kinematic robots in this one process (:mod:`hrt.robot_group`): one Zenoh
+session and one loop, each robot with its own brain, body, liveliness token, keys and envelope sender
+(:meth:`comms.zenoh_bus.ZenohBus.endpoint`). ``kill -9`` of the process then ends all of them.
 """
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "run one robot (carrier, supplier or observer) of a live mission"
+HELP = "run one robot (carrier, supplier or observer) of a live mission, or several kinematic ones in one process"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
