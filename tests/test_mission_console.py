@@ -20,7 +20,9 @@ def test_the_operator_pauses_resumes_views_stops_all_and_quits_a_live_mission(tm
                  "--uav-model", "kinematic", "--speed", "2", "--duration", "3000", "--out", str(tmp_path),
                  "--listen", f"tcp/127.0.0.1:{free_port()}", "--mission", mission, "--operator", "alice"])
     try:
-        wait_for(lambda: "│ o002 " in pane.text(), "the mission's robots in the console", timeout_s=60)  # start-up
+        # start-up: every robot in the table (each shows up with its first state, in no particular order)
+        wait_for(lambda: all(f"│ {r} " in pane.text() for r in ("c000", "c001", "c002", "o000", "o001", "o002")),
+                 "the mission's robots in the console", timeout_s=60)
         assert "Ctrl-X: ESTOP ALL" in pane.text()
         wait_for(lambda: "moving" in row(pane.text(), "c000"), "c000 moving", timeout_s=30)
         pane.keys("pause c000", "Enter")
