@@ -267,7 +267,7 @@ class RobotNode:
                 self.bus.publish(keys.LOG, MissionEvent(event="world_back", stamp_s=self.clock.now_s(),
                                                         robot_id=self.robot_id))
             if hasattr(self.body, "set_neighbours"):  # a kinematic body's reflex keeps clear of them
-                self.body.set_neighbours(sighting.robots_xy_m)
+                self.body.set_neighbours(sighting.robots_xy_m, sighting.robots_v_m_s, sighting.robots_age_s)
             self.brain.inbox.sensed = Sensed.of(sighting)
             if self.brain.safety_rule is not None:
                 self.brain.inbox.people = (tuple(sighting.people_ids),

@@ -121,3 +121,28 @@ def test_the_margin_round_a_person_grows_with_how_long_ago_she_was_seen():
 
     assert first_step_after(0.0) == pytest.approx(1.25)  # just seen 12 m off: a full step
     assert first_step_after(10.0) == pytest.approx(0.125)  # 10 s ago: she may be within 3 m by now
+
+
+def test_a_neighbour_seen_moving_is_kept_clear_of_where_it_was_and_where_it_would_be_going_on():
+    from hrt.clock import LockstepClock
+    from hrt.capabilities import RobotKind as Kind
+    from vehicles.ugv.kinematic import GHOST_HORIZON_S, GHOSTS, KinematicBody
+
+    clock = LockstepClock()
+    body = KinematicBody("c000", Kind.CARRIER, 0.0, 0.0, 0.0, clock, physics_dt_s=0.1, safety_distance_m=1.5)
+    # the first seen 0.2 s ago moving at -2 m/s; the second's velocity is not known
+    body.set_neighbours([(10.0, 0.0), (0.0, 8.0)], [(-2.0, 0.0)], [0.2])
+    going_on = 1 + GHOSTS  # the fleet's row of the first neighbour, going on
+    assert body.fleet.xy[going_on].tolist() == pytest.approx([10.0 - 2.0 * 0.2, 0.0])
+    clock.advance(0.5)
+    body.advance_to()
+    # placed before each step: after five steps of 0.1 s, where it would be 0.2 + 0.4 s after it was seen
+    assert body.fleet.xy[going_on].tolist() == pytest.approx([10.0 - 2.0 * 0.6, 0.0])
+    assert body.fleet.xy[1].tolist() == [10.0, 0.0]  # and where it was, in case it stopped
+    assert body.fleet.xy[2].tolist() == [0.0, 8.0]  # no velocity: it stands where it was seen, once
+    assert body.fleet.xy[going_on + 1][0] > 1e5  # parked: out of everyone's way
+    clock.advance(5.0)
+    body.advance_to()
+    assert body.fleet.xy[going_on].tolist() == pytest.approx([10.0 - 2.0 * GHOST_HORIZON_S, 0.0])  # no further
+    body.set_neighbours([(3.0, 3.0)], [(1.0, 1.0)], [0.0])  # news of it: from there, from now
+    assert body.fleet.xy[1].tolist() == [3.0, 3.0] and body.fleet.xy[going_on].tolist() == [3.0, 3.0]

@@ -61,8 +61,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="time driven step by step by the world service (observers kinematic): the result is "
                              "exactly the lockstep runner's (hrt experiment) for the scenario and seed")
+    parser.add_argument("--drone-port-offset", type=int, default=0, metavar="N",
+                        help=f"add N to the drones' UDP ports (companion {DRONE_COMPANION_PORT}+k, ground stations "
+                             f"{DRONE_VEHICLE_PORT}+k), so that missions with drones can run side by side")
+    parser.add_argument("--robots-per-process", type=_per_process, default=None, metavar="N",
+                        help="kinematic robots share processes, N to a process (default: 1 up to "
+                             f"{GROUP_ABOVE} robots, else enough for about {GROUP_PROCESSES} processes); "
+                             "kill -9 of one ends all its robots")
     parser.add_argument("--uav-model", choices=("jsbsim", "point-mass", "kinematic"), default="jsbsim",
                         help="observers as JSBSim F450s or point masses behind MAVLink, or on the kinematic model")
+
+
+GROUP_ABOVE = 12  # robots: up to this many, one process each
+GROUP_PROCESSES = 8  # above it: about this many robot processes (bench/bench_mission.py acks measured why)
+
+
+def _per_process(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
+def robots_per_process(robot_count: int, asked: int | None) -> int:
+    """How many kinematic robots share a process: ``asked``, or 1 up to GROUP_ABOVE robots, else enough for
+    about GROUP_PROCESSES processes."""
+    if asked is not None:
+        return asked
+    return 1 if robot_count <= GROUP_ABOVE else -(-robot_count // GROUP_PROCESSES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
 
     import msgspec
 
-    from comms.launcher import DroneSpec, MissionLauncher, check_port_free
+    from comms.launcher import DroneSpec, MissionLauncher, check_port_free, check_udp_ports_free
     from comms.live_node import codec
     from comms.zenoh_bus import ZenohBus
     from hrt import keys
@@ -111,9 +140,13 @@ def run(args: argparse.Namespace) -> int:
             if kind.value == "observer":
                 k = len(drones)
                 lat, lon, _ = frame.to_lat_lon_alt(float(shelter[i, 1]), float(shelter[i, 0]), 0.0)
-                drones.append(DroneSpec(robot_id, sysid=k + 1, companion_port=DRONE_COMPANION_PORT + k,
-                                        vehicle_port=DRONE_VEHICLE_PORT + k, lat_deg=lat, lon_deg=lon,
-                                        alt_m=DEFAULT_ALT_M))
+                drones.append(DroneSpec(robot_id, sysid=k + 1,
+                                        companion_port=DRONE_COMPANION_PORT + args.drone_port_offset + k,
+                                        vehicle_port=DRONE_VEHICLE_PORT + args.drone_port_offset + k, lat_deg=lat,
+                                        lon_deg=lon, alt_m=DEFAULT_ALT_M))
+        check_udp_ports_free({**{d.companion_port: f"drone {d.robot_id}'s companion link" for d in drones},
+                              **{d.vehicle_port: f"drone {d.robot_id}'s ground-station port" for d in drones}},
+                             hint=" (another mission's drones? --drone-port-offset N moves them)")
     credentials = None if args.open else _credentials(args)
     args.out.mkdir(parents=True, exist_ok=True)
     log_path = args.out / "mission.log"
@@ -126,7 +159,8 @@ def run(args: argparse.Namespace) -> int:
                                out=args.out, external_router=args.connect is not None,
                                drones=drones, robot_ids=[r for r, _ in roster], origin=origin,
                                uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim",
-                               lockstep=args.lockstep, credentials=credentials, operator=args.operator)
+                               lockstep=args.lockstep, credentials=credentials, operator=args.operator,
+                               robots_per_process=robots_per_process(len(roster), args.robots_per_process))
     watch = MissionWatch()
     real = WallClock(1.0)
     err = sys.stderr
