@@ -160,20 +160,26 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
     procs = [router]
     try:
         time.sleep(0.5)
-        world_argv = hrt("world", *common, "--speed", "20", "--duration", "200", "--log", str(log_path))
+        # 400 s at 20x: 20 s of wall time, so that robots slow to start on a loaded machine still pick up three
+        # victims before the mission ends (with 200 s it timed out twice in full runs at load 8-14)
+        world_argv = hrt("world", *common, "--speed", "20", "--duration", "400", "--log", str(log_path))
         world = start(world_argv, tmp_path / "world.out")
         procs.append(world)
         robots = {r: start(hrt("robot", "--id", r, *common), tmp_path / f"{r}.out")
                   for r in ("c000", "c001", "c002", "o000", "o001", "o002")}
         procs += robots.values()
-        wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 3, "pick-ups")
+        try:
+            wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 3, "pick-ups")
+        except AssertionError as timed_out:  # say what the world and a robot said, for the next one to read
+            said = {name: (tmp_path / f"{name}.out").read_text()[-2000:] for name in ("world", "c000")}
+            raise AssertionError(f"{timed_out}; log: {log_path.exists() and log_path.read_text()[-1000:]}; {said}")
         world.kill()
         world.wait()
         before = read_log(log_path)
         rescued_before = sum(e.count for e in before.events if e.event == "drop_off")
         time.sleep(2.0)
         assert all(p.poll() is None for p in robots.values())  # they wait for the world, they do not give up
-        resumed = start(hrt("world", *common, "--speed", "20", "--duration", "200", "--resume", str(log_path)),
+        resumed = start(hrt("world", *common, "--speed", "20", "--duration", "400", "--resume", str(log_path)),
                         tmp_path / "resumed.out")
         procs.append(resumed)
         assert resumed.wait(timeout=120) == 0, (tmp_path / "resumed.out").read_text()
