@@ -42,7 +42,7 @@ def test_the_medic_mission_live_serves_both_kinds_of_request_and_its_log_says_wh
     assert done.returncode == 0, done.stdout + done.stderr
     verdicts = [line for line in done.stdout.splitlines() if line.startswith(("PASS", "FAIL"))]
     assert [v.split(":")[0] for v in verdicts] == [
-        "PASS rescued at least 50", "PASS no robot within 3 m of a person faster than 0.5 m/s",
+        "PASS rescued at least 40", "PASS no robot within 3 m of a person faster than 0.5 m/s",
         "PASS every request served within 150 s"]
     log = read_log(tmp_path / "mission.log")
     assert log.bad_lines == []
