@@ -433,10 +433,7 @@ class ZenohBus:
             return None
 
     def _encode(self, key: str, payload: Any) -> bytes:
-        try:
-            data = self.codec.encode(payload, self.sender, self.clock.now_s(), self._seq)
-        except EnvelopeError as exc:
-            raise EnvelopeError(f"cannot send on {key!r}: {exc.reason}", exc.kind) from None
+        data = _encode_on(key, self.codec, payload, self.sender, self.clock.now_s(), self._seq)
         self._seq += 1
         return data
 
@@ -475,6 +472,14 @@ class ZenohBus:
             raise RuntimeError("this bus is closed")
 
 
+def _encode_on(key: str, codec, payload: Any, sender: str, stamp_s: float, seq: int) -> bytes:
+    """One envelope for ``key`` from ``sender``; a payload the codec refuses is an error naming the key."""
+    try:
+        return codec.encode(payload, sender, stamp_s, seq)
+    except EnvelopeError as exc:
+        raise EnvelopeError(f"cannot send on {key!r}: {exc.reason}", exc.kind) from None
+
+
 class ZenohEndpoint:
     """One sender's handle on a shared :class:`ZenohBus` (the Zenoh twin of :class:`hrt.bus.InMemoryEndpoint`).
 
@@ -504,11 +509,7 @@ class ZenohEndpoint:
         return self.bus.clock
 
     def _encode(self, key: str, payload: Any) -> bytes:
-        bus = self.bus
-        try:
-            data = bus.codec.encode(payload, self.sender, bus.clock.now_s(), self._seq)
-        except EnvelopeError as exc:
-            raise EnvelopeError(f"cannot send on {key!r}: {exc.reason}", exc.kind) from None
+        data = _encode_on(key, self.bus.codec, payload, self.sender, self.bus.clock.now_s(), self._seq)
         self._seq += 1
         return data
 
