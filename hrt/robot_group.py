@@ -6,7 +6,7 @@ is the process, its one Zenoh session and its one loop. On two cores, fifty robo
 being woken and scheduled than deciding; a handful of groups answer a command to all of them sooner
 (bench/bench_mission.py ``acks`` measures both).
 
-The loop (:meth:`RobotGroup.run`) does for every robot what :meth:`RobotNode.run` does for one: advance its body
+The loop (:meth:`RobotGroup.run`, also for a group of one) does for every robot: advance its body
 to now, decide when its tick is due, then pump the shared bus until the next thing is due. Decision ticks are
 spread over the decision period by each robot's ``phase_s`` (:func:`decision_phase_s`), so that a group -- and a
 mission of many single robots -- does not ask the world service for fifty sensings in the same millisecond, and

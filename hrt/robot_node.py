@@ -1,4 +1,5 @@
-"""One robot as a node of a live mission: its brain on the bus, its body, its loop.
+"""One robot as a node of a live mission: its brain on the bus and its body (the loop that ticks it is
+:class:`hrt.robot_group.RobotGroup`, for one robot or several).
 
 A :class:`RobotNode` is what ``hrt robot`` runs: the same brain as the lockstep runner
 (:func:`hrt.crew.brain_for`), plugged into the mission's bus, the World port over that bus
@@ -324,32 +325,6 @@ class RobotNode:
         if name != self._last_tip:
             self._last_tip = name
             self.bus.publish(keys.robot_tree(self.robot_id), self.tree_snapshot())
-
-    # -- the loop -----------------------------------------------------------------------------------------
-
-    def run(self, until_s: float, should_stop: Callable[[], bool] = lambda: False,
-            on_pump: Callable[[], None] | None = None) -> None:
-        """Decide every ``decision_dt_s`` of mission time until ``until_s`` or ``should_stop()``; between
-        decisions advance the body every ``physics_dt_s`` and pump the bus (waiting on it, not sleeping)."""
-        sim = self.scenario.simulation
-        speed = float(getattr(self.clock, "speed", 1.0))
-        now = self.clock.now_s()
-        next_decide_s = math.ceil(now / sim.decision_dt_s) * sim.decision_dt_s
-        while not should_stop():
-            now = self.clock.now_s()
-            if now >= until_s:
-                break
-            if self.advance_body is not None:
-                self.advance_body(now)
-            if now + 1e-9 >= next_decide_s:
-                self.decide()
-                next_decide_s += sim.decision_dt_s
-                if next_decide_s < now:  # fell behind (a slow machine): skip, do not bunch the ticks
-                    next_decide_s = math.ceil(now / sim.decision_dt_s) * sim.decision_dt_s
-            wake_s = min(next_decide_s, now + sim.physics_dt_s)
-            self.bus.pump(timeout_s=max(0.0, (wake_s - self.clock.now_s()) / speed))
-            if on_pump is not None:
-                on_pump()
 
     def stop_safely(self) -> None:
         """The mission is over or the node is told to end: the body holds (a UAV hovers)."""
