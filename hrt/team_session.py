@@ -223,12 +223,8 @@ class TeamSession:
             self.fleet.goal[i] = self.fleet.xy[i]
             # the victims it carried are left beside it (towards the shelter), where another robot can reach them
             # without coming inside the safety distance of the robot that stopped
-            here = self.fleet.xy[i].copy()
-            shelter = np.array([self.scenario.world.shelter.x_m, self.scenario.world.shelter.y_m])
-            way = shelter - here
-            norm = float(np.hypot(*way))
-            way = way / norm if norm > 1e-9 else np.array([0.0, -1.0])
-            beside = here + way * (self.scenario.simulation.safety_distance_m + self.scenario.world.reach_m)
+            beside = self.world.beside_stopped_robot(
+                self.fleet.xy[i], self.scenario.simulation.safety_distance_m + self.scenario.world.reach_m)
             down = self.world.put_down(list(brain.beliefs.load), beside)
             brain.beliefs.load = []
             brain.task = None

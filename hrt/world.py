@@ -266,6 +266,16 @@ class World:
         self.stabilisations += 1
         return RuleResult(True)
 
+    def beside_stopped_robot(self, robot_xy, step_m: float) -> np.ndarray:
+        """Where the victims of a robot that failed at ``robot_xy`` are put down: ``step_m`` towards the shelter
+        (straight down the map when it stopped on it), so that another robot can reach them without coming
+        within the safety distance of the one that stopped."""
+        here = np.array(robot_xy, dtype=float)
+        way = np.array([self.spec.shelter.x_m, self.spec.shelter.y_m]) - here
+        norm = float(np.hypot(*way))
+        way = way / norm if norm > 1e-9 else np.array([0.0, -1.0])
+        return here + way * step_m
+
     def put_down(self, victims: list[int], xy: np.ndarray) -> list[int]:
         """Victims on a robot that failed are left where it stopped, waiting again; returns those put down."""
         down = [v for v in victims if self.status[v] == VictimStatus.CARRIED]

@@ -210,12 +210,9 @@ class WorldService:
         state = self.states.get(robot_id)
         where = (state.x_m, state.y_m) if state is not None and math.isfinite(state.x_m) else None
         if where is not None and beside:
-            shelter = self.scenario.world.shelter
-            way = np.array([shelter.x_m - where[0], shelter.y_m - where[1]])
-            norm = float(np.hypot(*way))
-            way = way / norm if norm > 1e-9 else np.array([0.0, -1.0])
             step = self.scenario.simulation.safety_distance_m + self.scenario.world.reach_m
-            where = (float(where[0] + way[0] * step), float(where[1] + way[1] * step))
+            x, y = self.world.beside_stopped_robot(where, step)
+            where = (float(x), float(y))
         for v in dropped:
             del self.carried_by[v]
             self.world.status[v] = VictimStatus.WAITING
