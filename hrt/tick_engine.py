@@ -8,6 +8,10 @@ experiment that was more than a third of the run. The engine compiles the tree o
 call the same ``initialise``/``update``/``terminate`` of the same nodes, in the same order, with the same
 statuses, including preemption (``stop(INVALID)`` cascading down a branch in py_trees' order). An
 ``initialise`` or ``terminate`` a class does not override is py_trees' empty default, and is not called.
+A memory-less Sequence or Selector and every memory-less composite and plain leaf below it are written out
+as one function of straight-line Python (the same statements as those closures, unrolled over the
+children; :class:`_Straight`), compiled once per shape of tree: a tick of the needs tree is then one call
+plus the behaviours' own, where the closures made one call per node.
 
 What it covers by its own code, mirroring py_trees 2.x line by line: leaf behaviours (any subclass that
 keeps ``Behaviour.tick``/``Behaviour.stop``), ``Sequence`` and ``Selector`` (memory or not), and decorators
@@ -71,8 +75,12 @@ class TickEngine:
     >>> status = engine.tick()      # same node states as tree.tick_once()
     """
 
-    def __init__(self, root: Behaviour) -> None:
+    def __init__(self, root: Behaviour, inline: bool = True) -> None:
+        """``inline=False`` keeps every node a closure of its own (the engine before straight-line code; the
+        tests compare both with py_trees)."""
         self.root = root
+        self.inline = inline
+        self.inlined = 0  # nodes whose tick is part of straight-line code
         self._stops: dict[int, Stop] = {}
         self._tick = self._compile(root)
 
@@ -145,6 +153,8 @@ class TickEngine:
         return node.stop  # a node the engine does not know: py_trees stops it
 
     def _compile(self, node: Behaviour) -> Tick:
+        if self.inline and _straight(node):
+            return _Straight(self).compile(node)
         if type(node).tick is Sequence.tick:
             return self._compile_sequence(node)  # type: ignore[arg-type]
         if type(node).tick is Selector.tick:
@@ -331,3 +341,181 @@ class TickEngine:
             return FAILURE
 
         return tick_selector
+
+
+# -- straight-line code: a memory-less composite and the subtree below it as one function ------------------
+
+
+def _straight(node: Behaviour) -> bool:
+    """A composite the straight-line code covers: a memory-less Sequence or Selector with children."""
+    tick = type(node).tick
+    return (tick is Sequence.tick or tick is Selector.tick) and not node.memory and bool(node.children)
+
+
+def _plain_leaf(node: Behaviour) -> bool:
+    return not node.children and type(node).tick is Behaviour.tick and _own_method(node, "stop", Behaviour)
+
+
+_MADE: dict[str, Callable] = {}  # source -> its compiled factory: one compile per shape of tree per process
+
+
+class _Straight:
+    """Writes the tick of a memory-less composite, and of every memory-less composite and plain leaf below it,
+    as one Python function: the statements of :meth:`TickEngine._compile_sequence`, ``_compile_selector`` and
+    ``_compile_leaf``, unrolled over the children, with no call per node. Any other node below is called as
+    the engine's closure for it. The source depends only on the shape of the tree (the nodes and their
+    methods are the factory's arguments), so the needs trees of a whole experiment share one compile."""
+
+    def __init__(self, engine: TickEngine) -> None:
+        self.engine = engine
+        self.lines: list[str] = []
+        self.values: list[object] = []
+        self.names: dict[tuple, str] = {}
+        self.selectors = 0
+
+    def ref(self, key: tuple, value: object) -> str:
+        name = self.names.get(key)
+        if name is None:
+            name = self.names[key] = f"v{len(self.values)}"
+            self.values.append(value)
+        return name
+
+    def node(self, node: Behaviour) -> str:
+        return self.ref(("node", id(node)), node)
+
+    def compile(self, root: Behaviour) -> Tick:
+        self.emit(root, "        ")
+        params = ", ".join(f"v{k}" for k in range(len(self.values)))
+        source = "\n".join([f"def make({params}):", "    def tick():", *self.lines, "        return s",
+                             "    return tick"])
+        make = _MADE.get(source)
+        if make is None:
+            scope = {"RUNNING": RUNNING, "SUCCESS": SUCCESS, "FAILURE": FAILURE, "INVALID": INVALID,
+                     "_STATUSES": _STATUSES, "_checked": _checked}
+            exec(compile(source, "<hrt.tick_engine straight-line tick>", "exec"), scope)
+            make = _MADE[source] = scope["make"]
+        return make(*self.values)
+
+    def out(self, indent: str, line: str) -> None:
+        self.lines.append(indent + line)
+
+    def emit(self, node: Behaviour, ind: str) -> None:
+        """Code that ticks ``node`` and leaves its new status in ``s``."""
+        if _straight(node):
+            self.engine.inlined += 1
+            if type(node).tick is Sequence.tick:
+                self.sequence(node, ind)
+            else:
+                self.selector(node, ind)
+        elif _plain_leaf(node):
+            self.engine.inlined += 1
+            self.leaf(node, ind)
+        else:
+            tick = self.ref(("tick", id(node)), self.engine._compile(node))
+            self.out(ind, f"s = {tick}()")
+
+    def invalidate(self, child: Behaviour, ind: str) -> None:
+        c, stop = self.node(child), self.engine._stop_or_none(child)
+        self.out(ind, f"if {c}.status is not INVALID:")
+        if stop is None:
+            self.out(ind, f"    {c}.status = INVALID")
+        else:
+            self.out(ind, f"    {self.ref(('stop', id(child)), stop)}(INVALID)")
+
+    def leaf(self, node: Behaviour, ind: str) -> None:  # _compile_leaf
+        n = self.node(node)
+        initialise, terminate = _hook(node, "initialise"), _hook(node, "terminate")
+        if initialise is not None:
+            self.out(ind, f"if {n}.status is not RUNNING:")
+            self.out(ind, f"    {self.ref(('initialise', id(node)), initialise)}()")
+        self.out(ind, f"s = {self.ref(('update', id(node)), node.update)}()")
+        self.out(ind, "if s not in _STATUSES:")
+        self.out(ind, f"    s = _checked({n}, s)")
+        if terminate is not None:
+            self.out(ind, "if s is not RUNNING:")
+            self.out(ind, f"    {self.ref(('terminate', id(node)), terminate)}(s)")
+        self.out(ind, f"{n}.status = s")
+
+    def head(self, node: Behaviour) -> tuple[str, str | None, str, str | None]:
+        n = self.node(node)
+        initialise = _hook(node, "initialise")
+        stop = self.ref(("stop", id(node)), self.engine._stop_of(node))
+        finish = self.engine._finish_or_none(node)
+        return (n, None if initialise is None else self.ref(("initialise", id(node)), initialise), stop,
+                None if finish is None else self.ref(("stop", id(node)), finish))
+
+    def sequence(self, node: Sequence, ind: str) -> None:  # _compile_sequence, memory-less
+        n, initialise, stop, finish = self.head(node)
+        children = list(node.children)
+        first = self.node(children[0])
+        self.out(ind, f"if {n}.status is not RUNNING:")
+        self.out(ind, f"    {n}.current_child = {first}")
+        for child in children:
+            self.invalidate(child, ind + "    ")
+        if initialise is not None:
+            self.out(ind, f"    {initialise}()")
+        self.out(ind, "else:")
+        self.out(ind, f"    {n}.current_child = {first}")
+
+        def chain(k: int, ind: str) -> None:
+            self.emit(children[k], ind)
+            self.out(ind, "if s is SUCCESS:")
+            if k + 1 < len(children):
+                self.out(ind, f"    {n}.current_child = {self.node(children[k + 1])}")
+                chain(k + 1, ind + "    ")
+            elif finish is None:
+                self.out(ind, f"    {n}.status = SUCCESS")
+            else:
+                self.out(ind, f"    {finish}(SUCCESS)")
+            self.out(ind, "else:")  # kill the dangling runners after it
+            for later in children[k + 1:]:
+                self.invalidate(later, ind + "    ")
+            self.out(ind, "    if s is RUNNING:")
+            self.out(ind, f"        {n}.status = s")
+            if finish is None:
+                self.out(ind, "    elif s is not INVALID:")
+                self.out(ind, f"        {n}.status = s")
+            self.out(ind, "    else:")  # FAILURE, or INVALID from an update that returned no status: it cascades
+            self.out(ind, f"        {stop}(s)")
+
+        chain(0, ind)
+
+    def selector(self, node: Selector, ind: str) -> None:  # _compile_selector, memory-less
+        n, initialise, _, finish = self.head(node)
+        children = list(node.children)
+        previous = f"p{self.selectors}"
+        self.selectors += 1
+        self.out(ind, f"if {n}.status is not RUNNING:")
+        self.out(ind, f"    {n}.current_child = {self.node(children[0])}")
+        if initialise is not None:
+            self.out(ind, f"    {initialise}()")
+        self.out(ind, f"{previous} = {n}.current_child")
+
+        def chain(k: int, ind: str) -> None:
+            child = self.node(children[k])
+            self.emit(children[k], ind)
+            self.out(ind, "if s is RUNNING or s is SUCCESS:")
+            self.out(ind, f"    {n}.current_child = {child}")
+            if k + 1 < len(children):
+                self.out(ind, f"    if {previous} is None or {previous} != {child}:")  # it interrupted
+                for lower in children[k + 1:]:
+                    self.invalidate(lower, ind + "        ")
+            if finish is None:
+                self.out(ind, f"    {n}.status = s")
+            else:
+                self.out(ind, "    if s is RUNNING:")
+                self.out(ind, f"        {n}.status = s")
+                self.out(ind, "    else:")
+                self.out(ind, f"        {finish}(s)")
+            self.out(ind, "else:")
+            if k + 1 < len(children):
+                chain(k + 1, ind + "    ")
+                return
+            if finish is None:
+                self.out(ind, f"    {n}.status = FAILURE")
+            else:
+                self.out(ind, f"    {finish}(FAILURE)")
+            self.out(ind, f"    {n}.current_child = {self.node(children[-1])}")
+            self.out(ind, "    s = FAILURE")
+
+        chain(0, ind)

@@ -122,11 +122,12 @@ def snapshot(root: py_trees.behaviour.Behaviour) -> list[tuple]:
             for node in nodes]
 
 
+@pytest.mark.parametrize("inline", [True, False], ids=["straight-line", "closures"])
 @pytest.mark.parametrize("seed", range(400))
-def test_the_engine_makes_every_call_py_trees_makes_in_the_same_order(seed):
+def test_the_engine_makes_every_call_py_trees_makes_in_the_same_order(seed, inline):
     log_ref, log_lean = [], []
     reference, lean = random_tree(seed, log_ref), random_tree(seed, log_lean)
-    engine = TickEngine(lean)
+    engine = TickEngine(lean, inline=inline)
     for tick in range(25):
         reference.tick_once()
         status = engine.tick()
@@ -140,9 +141,13 @@ def test_the_random_trees_exercise_preemption_memory_and_foreign_nodes():
     remembered children, and contain nodes the engine hands to py_trees."""
     preempted = resumed = 0
     foreign = set()
+    mixed = 0  # trees with straight-line code inside a closure's node and a closure's node inside it
     for seed in range(400):
         log: list = []
         root = random_tree(seed, log)
+        inlined = TickEngine(random_tree(seed, []), inline=True).inlined
+        memories = {getattr(n, "memory", None) for n in root.iterate() if n.children}
+        mixed += 0 < inlined < len(list(root.iterate())) and {True, False} <= memories
         foreign |= {type(n).__name__ for n in root.iterate()
                     if isinstance(n, (py_trees.composites.Parallel, py_trees.decorators.EternalGuard,
                                       py_trees.decorators.OneShot))}
@@ -156,6 +161,14 @@ def test_the_random_trees_exercise_preemption_memory_and_foreign_nodes():
             running_before = {n.name for n in root.iterate() if n.status == R}
     assert preempted > 100 and resumed > 100
     assert foreign == {"Parallel", "EternalGuard", "OneShot"}
+    assert mixed > 50
+
+
+def test_the_needs_tree_is_ticked_as_straight_line_code_with_no_node_left_to_a_closure():
+    from hrt.tree import build_needs_tree
+
+    tree = build_needs_tree()
+    assert TickEngine(tree).inlined == len(list(tree.iterate()))
 
 
 class Invalid(py_trees.behaviour.Behaviour):
