@@ -218,7 +218,7 @@ class KinematicFleet:
 
     def _step_small(self, dt_s: float, energy_factor: np.ndarray | None) -> None:
         """:meth:`step` for a few robots, on Python floats, to the bit (the safety reflex, when two robots are
-        close enough to need it, is the fleet's own :meth:`_safety_filter`)."""
+        close enough to need it, is :meth:`_safety_filter_small`)."""
         start_s = self.now_s
         self.now_s += dt_s
         now_s = self.now_s
@@ -251,10 +251,7 @@ class KinematicFleet:
             sx, sy = px - x, py - y
             step_m[i] = math.sqrt(sx * sx + sy * sy)
         if self.safety_distance_m > 0 and n > 1 and self._may_meet(xy, step_m):
-            result = self._safety_filter(np.array(proposed), np.array(moving))
-            proposed = result.tolist()
-        else:
-            result = None
+            proposed = self._safety_filter_small(xy, proposed, step_m)
         factor = None if energy_factor is None else energy_factor.tolist()
         obstacles = self.obstacle_time_s > 0 or self.obstacle_energy > 0
         moved_m, costs = [], []
@@ -285,7 +282,7 @@ class KinematicFleet:
             velocity[i, 1] = (py - xy[i][1]) / dt_s
             if abs(goal[i][0] - px) <= 1e-9 and abs(goal[i][1] - py) <= 1e-9:
                 mode[i] = HOLDING
-        self.xy = result if result is not None else np.array(proposed)
+        self.xy = np.array(proposed)
 
     def _may_meet(self, xy: list[list[float]], step_m: list[float]) -> bool:
         """Whether any pair of robots passes the first cuts of :meth:`_safety_filter` (within its search radius,
@@ -304,6 +301,93 @@ class KinematicFleet:
                     if reach > 0 and math.sqrt(d2) - reach < limit:
                         return True
         return False
+
+    def _safety_filter_small(self, xy: list[list[float]], proposed: list[list[float]],
+                             step_m: list[float]) -> list[list[float]]:
+        """:meth:`_safety_filter` for a few robots, on Python floats, to the bit: the same pairs, the same
+        formulas in the same order, the same passes (each pass judges every pair on the moves as they stood at
+        its start). ``xy``: the positions now; ``proposed``: the moves (not changed); ``step_m``: each robot's
+        proposed step length (0 for one that does not move). Returns the moves it lets stand."""
+        sd = self.safety_distance_m
+        pairs = close_pairs_small(xy, sd + 2.0 * max(step_m) + 1e-9)
+        limit = sd + 1e-6
+        kept = []
+        for a, b in pairs:
+            reach = step_m[a] + step_m[b]
+            dx, dy = xy[a][0] - xy[b][0], xy[a][1] - xy[b][1]
+            if reach > 0 and math.sqrt(dx * dx + dy * dy) - reach < limit:
+                kept.append((a, b))
+        if not kept:
+            return proposed
+        result = [list(p) for p in proposed]
+        energy = self.energy.tolist()
+        refused = self._refuse_unsafe_small(xy, energy, result, kept, None)
+        if not refused:
+            return result
+        wanted = {i: (proposed[i][0] - xy[i][0], proposed[i][1] - xy[i][1]) for i in refused}
+        kept = [(a, b) for a, b in kept if a in wanted or b in wanted]  # the tries below only look at these
+        still = refused
+        for c, s_ in _TURNS:
+            if not still:
+                break
+            trial = [list(p) for p in result]
+            for i in still:
+                tx, ty = wanted[i]
+                trial[i] = [xy[i][0] + (c * tx - s_ * ty), xy[i][1] + (s_ * tx + c * ty)]
+            back = self._refuse_unsafe_small(xy, energy, trial, kept, set(still))
+            for i in still:
+                if i not in back:
+                    result[i] = trial[i]
+            still = back
+        self.blocked_moves += len(still)
+        return result
+
+    def _refuse_unsafe_small(self, xy: list[list[float]], energy: list[float], result: list[list[float]],
+                             pairs: list[tuple[int, int]], only: set[int] | None) -> list[int]:
+        """:meth:`_refuse_unsafe` on Python floats: reverts in ``result`` in place, returns the sorted indices
+        reverted."""
+        if only is not None:
+            pairs = [(a, b) for a, b in pairs if a in only or b in only]
+        sd = self.safety_distance_m
+        judged = []  # (a, b, d0x, d0y, limit) per pair
+        for a, b in pairs:
+            d0x, d0y = xy[a][0] - xy[b][0], xy[a][1] - xy[b][1]
+            judged.append((a, b, d0x, d0y, min(math.sqrt(d0x * d0x + d0y * d0y), sd) - 1e-9))
+        looked = judged
+        reverted: set[int] = set()
+        for _ in range(len(xy)):  # each pass reverts at least one robot, so this ends
+            revert = set()
+            for a, b, d0x, d0y, plimit in looked:
+                ra, rb, pa, pb = result[a], result[b], xy[a], xy[b]
+                dx = (ra[0] - pa[0]) - (rb[0] - pb[0])
+                dy = (ra[1] - pa[1]) - (rb[1] - pb[1])
+                dd2 = dx * dx + dy * dy
+                if not dd2 > 0:
+                    continue
+                t = -(d0x * dx + d0y * dy) / dd2
+                t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+                cx, cy = d0x + dx * t, d0y + dy * t  # closest approach during the step
+                if not math.sqrt(cx * cx + cy * cy) < plimit:
+                    continue
+                ea, eb = energy[a], energy[b]
+                if ea < eb or (ea == eb and a < b):
+                    loser, winner = b, a
+                else:
+                    loser, winner = a, b
+                rl, pl = result[loser], xy[loser]
+                r = loser if (rl[0] != pl[0] or rl[1] != pl[1]) else winner
+                if only is not None and r not in only:
+                    # a robot whose move is already accepted keeps it; the one still being tried gives way
+                    r = winner if r == loser else loser
+                revert.add(r)
+            if not revert:
+                break
+            for i in revert:
+                result[i] = list(xy[i])
+            reverted |= revert
+            # only the pairs of a robot just reverted need looking at again
+            looked = [p for p in judged if p[0] in revert or p[1] in revert]
+        return sorted(reverted)
 
     def _safety_filter(self, proposed: np.ndarray, moving: np.ndarray) -> np.ndarray:
         """Refuse the moves that would bring two robots inside the safety distance (and closer than they were).
@@ -502,6 +586,18 @@ def min_separation_m(xy: np.ndarray) -> float:
     return float(np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T).min())
 
 
+# the steering tries of the safety reflex: (cos, sin) of 45, -45, 90, -90, 135, -135 degrees, as numpy gives them
+_TURNS = [(float(np.cos(a)), float(np.sin(a)))
+          for a in (np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4)]
+
+
+def close_pairs_small(p: list[list[float]], radius_m: float) -> list[tuple[int, int]]:
+    """:func:`close_pairs` of a few points given as Python floats: the same pairs, in the same order."""
+    r2 = radius_m * radius_m
+    return [(k, k + 1 + m) for k, (xi, yi) in enumerate(p) for m, (xj, yj) in enumerate(p[k + 1:])
+            if (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj) < r2]
+
+
 def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
     """Index pairs (i < j) of points closer than ``radius_m``, as an (M, 2) array.
 
@@ -513,10 +609,7 @@ def close_pairs(xy: np.ndarray, radius_m: float) -> np.ndarray:
     if n < 2:
         return np.empty((0, 2), dtype=int)
     if n <= SMALL_FLEET:
-        p, r2 = xy.tolist(), radius_m * radius_m
-        found = [(k, k + 1 + m) for k, (xi, yi) in enumerate(p) for m, (xj, yj) in enumerate(p[k + 1:])
-                 if (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj) < r2]
-        return np.array(found, dtype=int).reshape(-1, 2)
+        return np.array(close_pairs_small(xy.tolist(), radius_m), dtype=int).reshape(-1, 2)
     if n <= 64:
         i, j = _upper_pairs(n)
         d = xy[i] - xy[j]

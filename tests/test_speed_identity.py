@@ -157,6 +157,37 @@ def test_the_safety_reflex_refuses_and_steers_exactly_as_the_plain_algorithm(n, 
     assert plain.blocked_moves > 0  # the crowd did make the reflex refuse and steer
 
 
+@pytest.mark.parametrize("n", [2, 3, 6, 9, 16])
+def test_the_small_fleet_reflex_on_floats_refuses_and_steers_as_the_array_reflex(n):
+    """Random crowds of a few robots, random moves through them: the reflex on Python floats lets the same moves
+    stand, to the bit, and counts the same blocked moves as the array code."""
+    rng = np.random.default_rng(100 + n)
+    refused = steered = 0
+    for _ in range(300):
+        array, floats = crowd(n, int(rng.integers(1 << 30))), None
+        array.xy = array.xy + rng.normal(0.0, 0.4, (n, 2))  # off the grid: closer pairs, odd distances
+        floats = KinematicFleet(array.robot_ids, array.kinds, array.xy, array.energy_per_m, 1.5, rng)
+        floats.energy = array.energy.copy()
+        moving = np.flatnonzero(rng.random(n) < 0.7)
+        proposed = array.xy.copy()
+        proposed[moving] += rng.normal(0.0, 0.8, (len(moving), 2))
+        if len(moving) > 1 and rng.random() < 0.2:
+            proposed[moving[1]] = proposed[moving[0]] + rng.normal(0.0, 0.3, 2)  # two aim at one place
+        xy, moves = array.xy.tolist(), proposed.tolist()
+        step_m = [0.0] * n
+        for i in moving:
+            sx, sy = moves[i][0] - xy[i][0], moves[i][1] - xy[i][1]
+            step_m[i] = float(np.sqrt(sx * sx + sy * sy))
+        expected = array._safety_filter(proposed.copy(), moving)
+        got = floats._safety_filter_small(xy, moves, step_m)
+        assert np.array(got).tobytes() == expected.tobytes()
+        assert floats.blocked_moves == array.blocked_moves
+        assert moves == proposed.tolist()  # the proposal is not changed
+        refused += array.blocked_moves
+        steered += int(((expected != proposed).any(axis=1) & (expected != array.xy).any(axis=1)).sum())
+    assert steered > 0 and (refused > 0 or n < 6)  # moves were steered around, and in a crowd some refused
+
+
 # -- sensing: the world's batched search against the plain one, robot by robot ------------------------------
 
 
