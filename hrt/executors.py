@@ -43,7 +43,14 @@ class LocalPool:
                 yield fn(job)
             return
         methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        if "forkserver" in methods:
+            context = multiprocessing.get_context("forkserver")
+            # The fork server imports the job's module once, and every worker is forked from it with hrt,
+            # numpy and py_trees already imported (each worker importing them itself cost 0.4 s of a core per
+            # worker per run). Only the first pool of a process starts the server: later pools reuse it.
+            context.set_forkserver_preload([fn.__module__])
+        else:
+            context = multiprocessing.get_context("spawn")
         with context.Pool(min(self.workers, count)) as pool:
             yield from pool.imap_unordered(fn, jobs)
 
