@@ -237,8 +237,9 @@ class KinematicFleet:
         if not moving:
             return
         xy, goal, speed, epm = self.xy.tolist(), self.goal.tolist(), self.speed.tolist(), self.energy_per_m.tolist()
-        proposed = [list(p) for p in xy]
+        proposed = list(xy)  # its rows are replaced, never changed in place
         step_m = [0.0] * n
+        steps = []  # (sx, sy) of each mover's proposed step
         for i in moving:
             x, y = xy[i]
             dx, dy = goal[i][0] - x, goal[i][1] - y
@@ -249,18 +250,22 @@ class KinematicFleet:
             px, py = x + dx * scale, y + dy * scale
             proposed[i] = [px, py]
             sx, sy = px - x, py - y
+            steps.append((sx, sy))
             step_m[i] = math.sqrt(sx * sx + sy * sy)
-        if self.safety_distance_m > 0 and n > 1 and self._may_meet(xy, step_m):
-            proposed = self._safety_filter_small(xy, proposed, step_m)
         factor = None if energy_factor is None else energy_factor.tolist()
         obstacles = self.obstacle_time_s > 0 or self.obstacle_energy > 0
-        moved_m, costs = [], []
-        for i in moving:
-            sx, sy = proposed[i][0] - xy[i][0], proposed[i][1] - xy[i][1]
-            moved = math.sqrt(sx * sx + sy * sy)
-            cost = moved * epm[i]
-            moved_m.append(moved)
-            costs.append(cost if factor is None else cost * factor[i])
+        if self.safety_distance_m > 0 and n > 1 and self._may_meet(xy, step_m):
+            proposed = self._safety_filter_small(xy, proposed, step_m)
+            steps = []
+            for i in moving:
+                steps.append((proposed[i][0] - xy[i][0], proposed[i][1] - xy[i][1]))
+            moved_m = [math.sqrt(sx * sx + sy * sy) for sx, sy in steps]
+        else:  # every move stands as proposed: the steps and their lengths are those just computed
+            moved_m = [step_m[i] for i in moving]
+        if factor is None:
+            costs = [moved * epm[i] for i, moved in zip(moving, moved_m)]
+        else:
+            costs = [moved * epm[i] * factor[i] for i, moved in zip(moving, moved_m)]
         if obstacles:
             rates = self.obstacle_rate_per_m.tolist()
             hits = self.rng.poisson(np.array([rates[i] * m for i, m in zip(moving, moved_m)])).tolist()
@@ -271,16 +276,18 @@ class KinematicFleet:
                         self.busy_until_s[i] = now_s + h * self.obstacle_time_s
                     costs[k] = costs[k] + h * self.obstacle_energy
         energy_used, distance, velocity = self.energy_used, self.distance_m, self.velocity
-        for i, moved, cost in zip(moving, moved_m, costs):
+        battery = self.energy
+        for i, moved, cost, (sx, sy) in zip(moving, moved_m, costs, steps):
             e = energy[i]
             cost = min(cost, e)
-            self.energy[i] = e - cost
+            battery[i] = e - cost
             energy_used[i] += cost
             distance[i] += moved
+            velocity[i, 0] = sx / dt_s
+            velocity[i, 1] = sy / dt_s
             px, py = proposed[i]
-            velocity[i, 0] = (px - xy[i][0]) / dt_s
-            velocity[i, 1] = (py - xy[i][1]) / dt_s
-            if abs(goal[i][0] - px) <= 1e-9 and abs(goal[i][1] - py) <= 1e-9:
+            gx, gy = goal[i]
+            if abs(gx - px) <= 1e-9 and abs(gy - py) <= 1e-9:
                 mode[i] = HOLDING
         self.xy = np.array(proposed)
 
@@ -572,8 +579,14 @@ def min_separation_m(xy: np.ndarray) -> float:
         return float("inf")
     if n <= SMALL_FLEET:
         p = xy.tolist()
-        return math.sqrt(min((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)
-                             for k, (xi, yi) in enumerate(p) for xj, yj in p[k + 1:]))
+        best = math.inf
+        for k in range(n - 1):
+            xi, yi = p[k]
+            for xj, yj in p[k + 1:]:
+                d2 = (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)
+                if d2 < best:
+                    best = d2
+        return math.sqrt(best)
     if n <= 64:
         i, j = _upper_pairs(n)
         d = xy[i] - xy[j]

@@ -188,6 +188,19 @@ def test_the_small_fleet_reflex_on_floats_refuses_and_steers_as_the_array_reflex
     assert steered > 0 and (refused > 0 or n < 6)  # moves were steered around, and in a crowd some refused
 
 
+@pytest.mark.parametrize("n", [2, 3, 6, 16])
+def test_the_closest_distance_of_a_few_robots_on_floats_is_the_array_formulas(n):
+    from hrt.kinematics import min_separation_m
+
+    rng = np.random.default_rng(n)
+    for _ in range(200):
+        xy = rng.uniform(-30.0, 30.0, (n, 2))
+        xy[-1] = xy[0] + rng.choice([0.0, 1e-7, 1.5]) * np.array([0.6, 0.8])  # ties, and one on top of another
+        i, j = np.triu_indices(n, k=1)
+        d = xy[i] - xy[j]
+        assert min_separation_m(xy) == float(np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).min()))
+
+
 # -- sensing: the world's batched search against the plain one, robot by robot ------------------------------
 
 
