@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Callable, Protocol, runtime_checkable
 
 from hrt.clock import Clock
@@ -82,8 +83,12 @@ class Bus(Protocol):
         ...
 
 
+@lru_cache(maxsize=1 << 16)
 def key_matches(key_expr: str, key: str) -> bool:
-    """True if the concrete ``key`` matches ``key_expr`` (``*`` one chunk, ``**`` any number of chunks)."""
+    """True if the concrete ``key`` matches ``key_expr`` (``*`` one chunk, ``**`` any number of chunks).
+
+    Remembered per pair: a trial asks the same few subscriptions about the same robots' keys many thousand
+    times (a pure function of two strings, so remembering it changes nothing)."""
     return _match(key_expr.split("/"), key.split("/"))
 
 
