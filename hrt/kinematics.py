@@ -245,7 +245,14 @@ class KinematicFleet:
             dx, dy = goal[i][0] - x, goal[i][1] - y
             dist = math.sqrt(dx * dx + dy * dy)
             # no further than the commanded speed, the goal, or the battery allow
-            step_len = min(min(speed[i] * dt_s, dist), energy[i] / epm[i] if epm[i] > 0 else math.inf)
+            # (as min(min(a, b), c), which keeps the earlier of equal values)
+            step_len = speed[i] * dt_s
+            if dist < step_len:
+                step_len = dist
+            if epm[i] > 0:
+                reach = energy[i] / epm[i]
+                if reach < step_len:
+                    step_len = reach
             scale = step_len / dist if dist > 0 else 0.0
             px, py = x + dx * scale, y + dy * scale
             proposed[i] = [px, py]
