@@ -32,6 +32,12 @@ from hrt.scenario import Scenario
 from hrt.world import World
 from hrt.world_port import InProcessWorld
 
+# what indexing the victims with no id gives, read-only so that one pair serves every robot
+_NO_XY = np.empty((0, 2))
+_NO_NEEDS = np.empty(0, dtype=bool)
+_NO_XY.flags.writeable = _NO_NEEDS.flags.writeable = False
+
+
 def new_bus() -> InMemoryBus:
     """The bus of a trial made without one: Python objects in one process, for speed. The tests replace it by
     one that encodes every payload through its wire envelope (tests/conftest.py), so nothing that could not
@@ -199,7 +205,10 @@ class Trial:
         if len(limited):
             for i, (waiting, gone) in zip(limited, world.sense(fleet.xy[limited], self.sensing_range_m[limited],
                                                                available)):
-                self.brains[i].inbox.sensed = Sensed(waiting, world.victims_xy[waiting], needing[waiting], gone)
+                if len(waiting):
+                    self.brains[i].inbox.sensed = Sensed(waiting, world.victims_xy[waiting], needing[waiting], gone)
+                else:  # it sees no waiting victim (most ticks of a short-sighted robot): the empty arrays, shared
+                    self.brains[i].inbox.sensed = Sensed(waiting, _NO_XY, _NO_NEEDS, gone)
         if self.sees_all.any():
             seen = SeenAll(world.waiting_mask(available), world.victims_xy, needing)
             for i in np.flatnonzero(self.sees_all):

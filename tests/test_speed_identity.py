@@ -201,6 +201,34 @@ def test_the_closest_distance_of_a_few_robots_on_floats_is_the_array_formulas(n)
         assert min_separation_m(xy) == float(np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).min()))
 
 
+def test_a_robot_that_senses_no_victim_gets_what_indexing_by_no_id_gives(monkeypatch):
+    """The runner hands a robot that sees no waiting victim shared empty arrays: the same shapes, types and
+    (no) values as indexing the world's arrays by its empty ids."""
+    from hrt import runner
+
+    scenario = load_scenario("6C")
+    trial = Trial(scenario, seed=1)
+    seen = {"empty": 0, "some": 0}
+    sensed = runner.Sensed
+
+    def checked(waiting, xy, needs, gone):
+        expected_xy, expected_needs = trial.world.victims_xy[waiting], trial._needing[waiting]
+        assert (xy.shape, xy.dtype, xy.tobytes()) == (expected_xy.shape, expected_xy.dtype, expected_xy.tobytes())
+        assert (needs.shape, needs.dtype, needs.tobytes()) == (expected_needs.shape, expected_needs.dtype,
+                                                               expected_needs.tobytes())
+        seen["some" if len(waiting) else "empty"] += 1
+        return sensed(waiting, xy, needs, gone)
+
+    monkeypatch.setattr(runner, "Sensed", checked)
+    sim = scenario.simulation
+    for _ in range(150):
+        trial.decide()
+        for _ in range(int(round(sim.decision_dt_s / sim.physics_dt_s))):
+            trial.fleet.step(sim.physics_dt_s)
+            trial.clock.advance(sim.physics_dt_s)
+    assert seen["empty"] > 0 and seen["some"] > 0
+
+
 # -- sensing: the world's batched search against the plain one, robot by robot ------------------------------
 
 
