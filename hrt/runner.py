@@ -116,7 +116,7 @@ class Trial:
         self.acks: list[Ack] = []  # every ack the robots sent, in order
         self.bus.subscribe(keys.ALL_ACKS, lambda key, ack: self.acks.append(ack))
         self._script = list(scenario.commands)  # scripted operator commands not yet sent
-        self.sees_all = np.array([b.sees_whole_area for b in self.brains])
+        self.sees_all = [b.sees_whole_area for b in self.brains]  # per robot: its sensing covers the whole area
         self._needing: np.ndarray | None = None  # waiting victims that need a resource, as last handed out
         self.min_separation_m = math.inf
         if self.session is not None:
@@ -197,22 +197,25 @@ class Trial:
         if self.session is not None:
             self.session.before_decide()
         needing = world.needs_supply & ~world.supplied
-        if self._needing is None or not np.array_equal(needing, self._needing):
+        # (bool masks of one length: equal bytes are equal masks)
+        if self._needing is None or needing.tobytes() != self._needing.tobytes():
             self._needing = needing  # a new object only when a need changed: brains compare by identity first
         needing = self._needing
-        limited = np.flatnonzero(~self.sees_all)
+        sees_all = self.sees_all
+        limited = [i for i, whole in enumerate(sees_all) if not whole]
         available = world.available()  # one mask for the sensing and the whole-area view (both only read it)
-        if len(limited):
+        if limited:
             for i, (waiting, gone) in zip(limited, world.sense(fleet.xy[limited], self.sensing_range_m[limited],
                                                                available)):
                 if len(waiting):
                     self.brains[i].inbox.sensed = Sensed(waiting, world.victims_xy[waiting], needing[waiting], gone)
                 else:  # it sees no waiting victim (most ticks of a short-sighted robot): the empty arrays, shared
                     self.brains[i].inbox.sensed = Sensed(waiting, _NO_XY, _NO_NEEDS, gone)
-        if self.sees_all.any():
+        if len(limited) < len(sees_all):
             seen = SeenAll(world.waiting_mask(available), world.victims_xy, needing)
-            for i in np.flatnonzero(self.sees_all):
-                self.brains[i].inbox.seen_all = seen
+            for i, whole in enumerate(sees_all):
+                if whole:
+                    self.brains[i].inbox.seen_all = seen
         movers, heading = fleet.movers()  # only two moving robots can be in conflict
         groups = self.monitor.detect([fleet.robot_ids[i] for i in movers], fleet.xy[movers], heading,
                                      fleet.speed[movers], fleet.energy[movers])
@@ -237,7 +240,7 @@ class Trial:
         self.bus.pump()
         if self.session is not None:
             self.session.after_decide()
-        self.sees_all = np.array([b.sees_whole_area for b in self.brains])
+        self.sees_all = [b.sees_whole_area for b in self.brains]
 
     def run(self) -> TrialResult:
         sim = self.scenario.simulation
