@@ -217,9 +217,10 @@ class Trial:
                 if whole:
                     self.brains[i].inbox.seen_all = seen
         movers, heading = fleet.movers()  # only two moving robots can be in conflict
-        groups = self.monitor.detect([fleet.robot_ids[i] for i in movers], fleet.xy[movers], heading,
-                                     fleet.speed[movers], fleet.energy[movers])
-        self.monitor.announce(groups)
+        if len(movers) > 1:  # (fewer: detect finds no pair, and there is nothing to announce)
+            groups = self.monitor.detect([fleet.robot_ids[i] for i in movers], fleet.xy[movers], heading,
+                                         fleet.speed[movers], fleet.energy[movers])
+            self.monitor.announce(groups)
         if self._script:
             self._send_script()
         self.bus.pump()
