@@ -375,8 +375,10 @@ class RobotBrain:
         if self._never_sees_whole_area:
             self.sees_whole_area = False
             return
-        x, y = float(self.body.xy[0]), float(self.body.xy[1])
-        d = max(math.hypot(cx - x, cy - y) for cx, cy in self._area_corners_list)
+        x, y = self.body.xy.tolist()
+        (ax, ay), (bx, by), (cx, cy), (dx, dy) = self._area_corners_list
+        d = max(math.hypot(ax - x, ay - y), math.hypot(bx - x, by - y), math.hypot(cx - x, cy - y),
+                math.hypot(dx - x, dy - y))
         self.sees_whole_area = d <= self.beliefs.sensing_range_m
 
     @property
@@ -643,12 +645,15 @@ class RobotBrain:
 
     def moving_to(self, xy: np.ndarray, owner: object = None) -> bool:
         """The body is moving, to exactly ``xy``, on ``owner``'s command."""
+        if self.goal_owner is not owner:
+            return False
         gx, gy = self.goal_xy.tolist()
-        return self.body.mode == BodyMode.MOVING and gx == xy[0] and gy == xy[1] and self.goal_owner is owner
+        return gx == xy[0] and gy == xy[1] and self.body.mode == BodyMode.MOVING
 
     def arrived(self, xy: np.ndarray, tolerance_m: float = 0.01) -> bool:
         x, y = self.body.xy.tolist()
-        return _hypot(x - float(xy[0]), y - float(xy[1])) <= max(tolerance_m, self.arrival_tolerance_m)
+        # _hypot inlined: this runs several times per robot per tick
+        return abs(complex(x - float(xy[0]), y - float(xy[1]))) <= max(tolerance_m, self.arrival_tolerance_m)
 
     def handling(self) -> bool:
         return self.body.is_busy()
