@@ -12,17 +12,30 @@ spread over the decision period by each robot's ``phase_s`` (:func:`decision_pha
 mission of many single robots -- does not ask the world service for fifty sensings in the same millisecond, and
 a command that arrives finds at most a robot or two in the middle of a decision.
 
+Commands reach a group through one subscription (:class:`GroupCommands`), not one per robot: a ``pause all``
+is then one delivery, one decode and one wake-up of the process, after which every robot it names handles it and
+acknowledges as itself (``robot/<id>/ack``), in one pass. The keys stay what outside tools use
+(``robot/<id>/cmd``, ``robot/<kind>/cmd``, ``robot/all/cmd``).
+
 What a group changes for faults: ``kill -9`` of a group's process ends every robot in it at once (their tokens
 go together, and the world service gives back each one's tasks and victims as it does for one robot).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Callable, Sequence
 
+from hrt import keys
+from hrt.bus import typed
+from hrt.capabilities import RobotKind
 from hrt.clock import Clock
+from hrt.messages import Command
 from hrt.robot_node import RobotNode
+
+_log = logging.getLogger("hrt.robot")
+KINDS = frozenset(kind.value for kind in RobotKind)
 
 
 def decision_phase_s(index: int, team_size: int, decision_dt_s: float) -> float:
@@ -86,3 +99,46 @@ class RobotGroup:
     def close(self) -> None:
         for node in self.nodes:
             node.close()
+
+
+class GroupCommands:
+    """The commands of a group's robots, from one subscription to ``robot/*/cmd`` on the group's shared bus.
+
+    A command on ``robot/<target>/cmd`` goes to every robot of the group the target names -- its id, its kind, or
+    ``all`` -- through :meth:`hrt.robot_node.RobotNode.receive_command` (the nodes are built with
+    ``own_commands=False``). A target that is neither a robot of the mission (``roster_ids``), nor a kind, nor
+    ``all`` names nobody: dropped and counted in :attr:`refused` (key, why), logged once per key; commands for
+    robots of other groups are simply not this group's. A payload of another type on a command key is counted
+    there too.
+    """
+
+    def __init__(self, bus, nodes: Sequence[RobotNode], roster_ids: Sequence[str]) -> None:
+        self.nodes = list(nodes)
+        self._by_target: dict[str, list[RobotNode]] = {"all": list(self.nodes)}
+        for node in self.nodes:
+            self._by_target.setdefault(node.robot_id, []).append(node)
+            self._by_target.setdefault(node.kind.value, []).append(node)
+        self._known = set(roster_ids) | KINDS
+        self.refused: dict[tuple[str, str], int] = {}
+        self._subscription = bus.subscribe(keys.ALL_COMMANDS, typed(Command, self._on_command, self._mismatch))
+
+    def _on_command(self, key: str, command: Command) -> None:
+        target = key.split("/")[1]
+        named = self._by_target.get(target)
+        if named is None:
+            if target not in self._known:
+                self._refuse(key, f"a command for {target!r}, which is no robot, kind or 'all' of this mission")
+            return
+        for node in named:
+            node.receive_command(key, command)
+
+    def _mismatch(self, key: str, payload) -> None:
+        self._refuse(key, f"a {type(payload).__name__} where a Command belongs")
+
+    def _refuse(self, key: str, why: str) -> None:
+        count = self.refused[(key, why)] = self.refused.get((key, why), 0) + 1
+        if count == 1:
+            _log.warning("dropped a message on %s: %s", key, why)
+
+    def close(self) -> None:
+        self._subscription.close()

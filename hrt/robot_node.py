@@ -60,7 +60,10 @@ log = logging.getLogger("hrt.robot")
 
 class RobotNode:
     def __init__(self, bus: Bus, scenario: Scenario, robot_id: str, body: Body, clock: Clock, world: WorldPort,
-                 assignment: TeamAssignment, advance_body: Callable[[float], None] | None = None) -> None:
+                 assignment: TeamAssignment, advance_body: Callable[[float], None] | None = None,
+                 own_commands: bool = True) -> None:
+        """``own_commands=False``: the node does not subscribe to commands itself; whoever runs it hands them to
+        :meth:`receive_command` (a :class:`hrt.robot_group.GroupCommands`: one subscription for a whole group)."""
         self.bus = bus
         self.scenario = scenario
         self.robot_id = robot_id
@@ -74,7 +77,7 @@ class RobotNode:
         self._link_until = -math.inf  # its team radio is down until then (mission time)
         self.radio = LinkBus(bus, self.link_up)
         self.brain.bus = self.radio
-        self.unheard = 0  # messages that arrived while its link was down
+        self.unheard = 0  # messages for it that arrived while its link was down
         if scenario.uses_arbiter:
             walker = max((h.speed_m_s for h in scenario.humans), default=0.0)
             self.brain.keep_people_safe(scenario.human_safety, walker, scenario.simulation.decision_dt_s,
@@ -90,12 +93,14 @@ class RobotNode:
         self._subscriptions = [
             bus.subscribe(keys.CONFLICTS, self._typed(Conflicts, self._on_conflicts)),
             bus.subscribe(keys.ASSIGNMENT, self._typed(TeamAssignment, self._on_assignment)),
-            # one subscription to every robot's commands, not three to its own keys: the node picks its own (so a
-            # secured router's log of refused puts is never muddled by the subscriptions robots declare)
-            bus.subscribe(keys.ALL_COMMANDS, self._typed(Command, self._on_command)),
             bus.subscribe(keys.robot_task(robot_id), self._typed(TaskOrder, self._on_task)),
             bus.subscribe(keys.robot_fault(robot_id), self._typed(RobotFault, self._on_fault, radio=False)),
         ]
+        if own_commands:
+            # one subscription to every robot's commands, not three to its own keys: the node picks its own (so a
+            # secured router's log of refused puts is never muddled by the subscriptions robots declare)
+            self._subscriptions.append(
+                bus.subscribe(keys.ALL_COMMANDS, typed(Command, self.receive_command, self._refuse_mismatch(Command))))
         self._subscribe_team()
 
     # -- what arrives -------------------------------------------------------------------------------------
@@ -103,8 +108,7 @@ class RobotNode:
     def _typed(self, kind: type, callback, radio: bool = True):
         """``callback`` for payloads of ``kind`` (others refused and counted); with ``radio``, heard only while
         its link is up."""
-        def mismatch(key: str, payload) -> None:
-            self._refuse(key, f"a {type(payload).__name__} where a {kind.__name__} belongs")
+        mismatch = self._refuse_mismatch(kind)
 
         def heard(key: str, payload) -> None:
             if radio and not self.link_up():
@@ -112,6 +116,11 @@ class RobotNode:
                 return
             callback(key, payload)
         return typed(kind, heard, mismatch)
+
+    def _refuse_mismatch(self, kind: type):
+        def mismatch(key: str, payload) -> None:
+            self._refuse(key, f"a {type(payload).__name__} where a {kind.__name__} belongs")
+        return mismatch
 
     def link_up(self) -> bool:
         return self.clock.now_s() >= self._link_until
@@ -211,10 +220,16 @@ class RobotNode:
         if self.brain.beliefs.team != team:
             self._subscribe_team()
 
-    def _on_command(self, key: str, command: Command) -> None:
+    def receive_command(self, key: str, command: Command) -> None:
+        """A command heard on ``key`` (``robot/<target>/cmd``): handled and acknowledged at once if it is for
+        this robot (its id, its kind or ``all``) and travels on its own target's key; unheard while its team
+        radio is down."""
         target = key.split("/")[1]
         if target not in (self.robot_id, self.kind.value, "all"):
             return  # another robot's
+        if not self.link_up():
+            self.unheard += 1
+            return
         if target != command.target:
             return  # a command travels on its target's key
         self.brain.on_command(command)

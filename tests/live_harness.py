@@ -10,6 +10,7 @@ from hrt.clock import LockstepClock
 from hrt.crew import beliefs_for
 from hrt.envelope import EnvelopeCodec
 from hrt.messages import MESSAGE_TYPES
+from hrt.robot_group import GroupCommands
 from hrt.robot_node import RobotNode
 from hrt.scenario import Scenario
 from hrt.world_client import BusWorld
@@ -18,8 +19,13 @@ from vehicles.ugv.kinematic import KinematicBody
 
 
 class LiveInProcess:
-    def __init__(self, scenario: Scenario, seed: int = 0) -> None:
+    """``groups``: lists of robot ids that take their commands as a group (one
+    :class:`hrt.robot_group.GroupCommands` each, as ``hrt robot --id a,b,...`` does); other robots subscribe
+    to commands themselves."""
+
+    def __init__(self, scenario: Scenario, seed: int = 0, groups: list[list[str]] = ()) -> None:
         self.scenario = scenario
+        self._grouped = {robot_id for group in groups for robot_id in group}
         self.clock = LockstepClock()
         self.bus = InMemoryBus(EnvelopeCodec(MESSAGE_TYPES), sender="test", clock=self.clock)
         self.service = WorldService(self.bus.endpoint("world"), scenario, seed, "test", self.clock)
@@ -27,6 +33,9 @@ class LiveInProcess:
         self.nodes: dict[str, RobotNode] = {}
         for index, (robot_id, kind) in enumerate(scenario.roster()):
             self.add(robot_id, index, kind, seed)
+        roster = [robot_id for robot_id, _ in scenario.roster()]
+        self.groups = [GroupCommands(self.bus.endpoint(f"group{k}"), [self.nodes[r] for r in group], roster)
+                       for k, group in enumerate(groups)]
         self.bus.pump()
 
     def add(self, robot_id: str, index: int, kind, seed: int) -> RobotNode:
@@ -37,7 +46,8 @@ class LiveInProcess:
                              safety_distance_m=self.scenario.simulation.safety_distance_m)
         endpoint = self.bus.endpoint(robot_id)
         node = RobotNode(endpoint, self.scenario, robot_id, body, self.clock, BusWorld(endpoint, robot_id),
-                         self.service.assignment, advance_body=body.advance_to)
+                         self.service.assignment, advance_body=body.advance_to,
+                         own_commands=robot_id not in self._grouped)
         self.nodes[robot_id] = node
         self.service.robot_present(robot_id, True)
         return node

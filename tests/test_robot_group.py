@@ -58,3 +58,60 @@ def test_a_group_needs_robots_and_a_phase_each():
         RobotGroup([], SteppingBus(clock), clock, 0.5, 0.1)
     with pytest.raises(ValueError, match="one phase per robot"):
         RobotGroup([FakeNode(clock, "a")], SteppingBus(clock), clock, 0.5, 0.1, phases_s=[0.0, 0.1])
+
+
+def grouped_mission():
+    from live_harness import LiveInProcess
+
+    from hrt.scenario import load_scenario
+
+    # two groups and one robot on its own subscription, as a mission of mixed processes would have them
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0,
+                         groups=[["c000", "c001", "o000"], ["c002", "o001"]])
+    acks = []
+    live.bus.subscribe("robot/*/ack", lambda key, a: acks.append((key, a)))
+    live.run(1.0)
+    return live, acks
+
+
+def command(live, target, command_id, verb="pause"):
+    from hrt import keys
+    from hrt.messages import Command
+
+    live.bus.publish(keys.robot_cmd(target), Command(command_id=command_id, verb=verb, target=target, operator="op"))
+    live.bus.pump()
+    live.bus.pump()
+
+
+def accepted_by(acks, command_id):
+    return sorted(a.robot_id for key, a in acks if a.command_id == command_id and a.status == "accepted")
+
+
+def test_a_group_subscription_gives_a_command_to_exactly_the_robots_it_names_each_acking_once_as_itself():
+    live, acks = grouped_mission()
+    command(live, "c001", "one")
+    assert live.nodes["c001"].brain.orders.mode == "paused" and live.nodes["c000"].brain.orders.mode != "paused"
+    command(live, "observer", "kind")
+    command(live, "all", "everyone", verb="estop")
+    assert accepted_by(acks, "one") == ["c001"]
+    assert accepted_by(acks, "kind") == ["o000", "o001", "o002"]
+    assert accepted_by(acks, "everyone") == ["c000", "c001", "c002", "o000", "o001", "o002"]  # once each
+    assert all(key == f"robot/{a.robot_id}/ack" for key, a in acks)
+    assert all(node.brain.orders.mode == "estop" for node in live.nodes.values())
+    assert all(not g.refused for g in live.groups)
+
+
+def test_a_command_for_no_robot_of_the_mission_or_of_the_wrong_type_is_dropped_and_counted_by_every_group():
+    from hrt.messages import MissionEvent
+
+    live, acks = grouped_mission()
+    before = len(acks)
+    command(live, "zz9", "nobody")
+    live.bus.publish("robot/c000/cmd", MissionEvent(event="ack", stamp_s=0.0))
+    live.bus.pump()
+    assert len(acks) == before  # nobody answered
+    for group in live.groups:
+        assert sum(n for (key, why), n in group.refused.items() if key == "robot/zz9/cmd") == 1
+        assert sum(n for (key, why), n in group.refused.items() if key == "robot/c000/cmd") == 1
+    command(live, "c002", "still")  # and the groups go on
+    assert accepted_by(acks, "still") == ["c002"]

@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.bus import typed
     from hrt.messages import MissionEnd, MissionStart, TeamAssignment
-    from hrt.robot_group import RobotGroup, decision_phase_s
+    from hrt.robot_group import GroupCommands, RobotGroup, decision_phase_s
     from hrt.robot_node import RobotNode
     from hrt.scenario import load_scenario
     from hrt.world_client import BusWorld, WorldUnreachable
@@ -199,7 +199,8 @@ def run(args: argparse.Namespace) -> int:
                     body.update()
                     bus.pump(timeout_s=0.05)
             nodes.append(RobotNode(buses[robot_id], scenario, robot_id, body, clock, worlds[robot_id], assignment,
-                                   advance_body=advance))
+                                   advance_body=advance, own_commands=False))
+        commands = GroupCommands(bus, nodes, [rid for rid, _ in scenario.roster()])  # one subscription for all
         presence.watch(lambda n, alive: [node.world_present(alive) for node in nodes] if n == "world" else None)
         ended = []
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, lambda key, end: ended.append(end)))
@@ -216,6 +217,7 @@ def run(args: argparse.Namespace) -> int:
         finally:
             group.stop_safely()
             bus.pump(timeout_s=0.05)
+            commands.close()
             group.close()
             if closer is not None:
                 closer()
