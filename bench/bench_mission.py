@@ -209,8 +209,13 @@ def ack_latency(n: int, rounds: int = 20, per_process: int | None = None) -> dic
     with LiveMission(n, per_process) as live:
         bus, clock = live.bus, live.clock
         acks: list[tuple[float, str, str, str, float]] = []
-        bus.subscribe(keys.ALL_ACKS, lambda key, e: acks.append((clock.now_s(), e.data.command_id, e.data.robot_id,
-                                                                 e.data.status, e.stamp_s)), with_envelope=True)
+        done_count: dict[str, int] = {}  # per command id: kept as they come, so waiting for them costs nothing
+
+        def on_ack(key: str, e) -> None:
+            acks.append((clock.now_s(), e.data.command_id, e.data.robot_id, e.data.status, e.stamp_s))
+            if e.data.status == "done":
+                done_count[e.data.command_id] = done_count.get(e.data.command_id, 0) + 1
+        bus.subscribe(keys.ALL_ACKS, on_ack, with_envelope=True)
         processes = len(live.robot_pids())
         accepted, robot_side, way_back, done = [], [], [], []
         cpu0, wall0 = live.cpu_s(), time.perf_counter()
@@ -222,7 +227,7 @@ def ack_latency(n: int, rounds: int = 20, per_process: int | None = None) -> dic
                 end = sent + 5.0
                 while clock.now_s() < end:
                     bus.pump(timeout_s=0.05)
-                    if sum(1 for a in acks if a[1] == cid and a[3] == "done") >= n:
+                    if done_count.get(cid, 0) >= n:
                         break
                 got = [a for a in acks if a[1] == cid]
                 accepted += [t - sent for t, _, _, s, _ in got if s == "accepted"]
