@@ -1,7 +1,7 @@
 """What a live mission did, from what its robots published and its log: the report ``hrt mission`` prints.
 
 :class:`MissionWatch` collects, as a mission runs, every robot's states (its trajectory, distance and energy
-spent), the score, the log's events and the end. :func:`report` turns that into one document (written as
+spent), the score, the log's events, the commands each robot accepted (from its acks) and the end. :func:`report` turns that into one document (written as
 ``results.json``): rescued, energy per rescued, and per robot its distance, energy, rounds, recharges, the
 victims it delivered and the operator commands it obeyed. :func:`write_map` draws the trajectories (PNG).
 """
@@ -13,7 +13,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hrt.messages import MissionEnd, MissionEvent, RobotState, Score
+from hrt.messages import Ack, MissionEnd, MissionEvent, RobotState, Score
 
 
 @dataclass
@@ -31,6 +31,7 @@ class MissionWatch:
     score: Score | None = None
     events: list[MissionEvent] = field(default_factory=list)
     end: MissionEnd | None = None
+    obeyed: Counter = field(default_factory=Counter)  # accepted acks per robot (the acks are not on the log key)
 
     def on_state(self, key: str, state: RobotState) -> None:
         track = self.tracks.setdefault(state.robot_id, Track(kind=state.kind))
@@ -51,6 +52,10 @@ class MissionWatch:
     def on_event(self, key: str, event: MissionEvent) -> None:
         self.events.append(event)
 
+    def on_ack(self, key: str, ack: Ack) -> None:
+        if ack.status == "accepted":
+            self.obeyed[ack.robot_id] += 1
+
     def on_end(self, key: str, end: MissionEnd) -> None:
         self.end = end
         self.score = end.score
@@ -60,7 +65,7 @@ def report(watch: MissionWatch, meta: dict) -> dict:
     score = watch.score
     rescued = score.rescued if score else 0
     recharges = Counter(e.robot_id for e in watch.events if e.event == "recharge")
-    obeyed = Counter(e.robot_id for e in watch.events if e.event == "ack" and " accepted " in f" {e.detail} ")
+    obeyed = watch.obeyed
     robots = {}
     for robot_id, t in sorted(watch.tracks.items()):
         robots[robot_id] = {

@@ -16,7 +16,9 @@ the people near the robot (``people_ids``, ``people_xy_m``), and the rule ``hand
 
 It also hosts each team's auctioneer (:class:`hrt.negotiation.TaskMarket`), runs the collision monitor over
 the robots' published states (``team/conflicts``), publishes the score on ``world/score`` when it changes, and
-appends every event to the mission log (:mod:`hrt.mission_log`) before it answers the request that caused it.
+appends every event to the mission log (:mod:`hrt.mission_log`) before it answers the request that caused it;
+each event also goes out on ``log``, except the robots' acks (event ``ack``: who obeyed which command), which are
+on the bus already and go into the file only.
 
 Rules about failures:
 
@@ -327,9 +329,11 @@ class WorldService:
                 self.team.on_state(state)
 
     def _on_ack(self, key: str, ack: Ack) -> None:
-        self._event("ack", robot_id=ack.robot_id,
-                    detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
-                           + (f": {ack.reason}" if ack.reason else ""))
+        # into the file only: the ack itself is on the bus already (robot/<id>/ack), and a command to fifty robots
+        # would otherwise put a hundred more messages on the router while the acks are on their way to the operator
+        self.log_event(MissionEvent(event="ack", stamp_s=self.clock.now_s(), robot_id=ack.robot_id,
+                                    detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
+                                           + (f": {ack.reason}" if ack.reason else "")), publish=False)
 
     def _on_others_event(self, key: str, envelope) -> None:
         """What other nodes say on the log (the launcher's count of refused commands, a robot's word) goes into
@@ -353,11 +357,12 @@ class WorldService:
     def _event(self, event: str, **fields) -> None:
         self.log_event(MissionEvent(event=event, stamp_s=self.clock.now_s(), **fields))
 
-    def log_event(self, record: MissionEvent) -> None:
-        """Into the mission log, and out on ``log``."""
+    def log_event(self, record: MissionEvent, publish: bool = True) -> None:
+        """Into the mission log, and (with ``publish``) out on ``log``."""
         if self.log is not None:
             self.log.append(record)
-        self.bus.publish(keys.LOG, record)
+        if publish:
+            self.bus.publish(keys.LOG, record)
 
     def resume(self, events: list[MissionEvent]) -> None:
         """Rebuild the state a killed service had from its log (its events, in order)."""

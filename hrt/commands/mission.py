@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.bus import typed
     from hrt.clock import WallClock
     from comms.live_node import MissionClock
-    from hrt.messages import MissionEnd, MissionEvent, MissionStart, RobotState, Score
+    from hrt.messages import Ack, MissionEnd, MissionEvent, MissionStart, RobotState, Score
     from hrt.mission_script import CommandPlayer
     from hrt.errors import UserInputError
     from hrt.mission_report import MissionWatch, report, write_map
@@ -230,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
         bus.subscribe(keys.ALL_STATES, typed(RobotState, watch.on_state))
         bus.subscribe(keys.WORLD_SCORE, typed(Score, watch.on_score))
         bus.subscribe(keys.LOG, typed(MissionEvent, watch.on_event))
+        bus.subscribe(keys.ALL_ACKS, typed(Ack, watch.on_ack))
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
         last_refusal_check = real.now_s()
