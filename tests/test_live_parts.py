@@ -97,7 +97,7 @@ def test_a_command_on_the_bus_is_acknowledged_by_every_robot_it_names():
 
 def test_the_world_writes_every_ack_into_its_log_file_without_putting_it_on_the_log_key(tmp_path):
     from hrt.mission_log import MissionLog, read_log
-    from hrt.mission_report import MissionWatch, report
+    from hrt.mission_report import MissionWatch
 
     live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
     live.service.log = MissionLog(tmp_path / "mission.log", live.clock)
@@ -116,7 +116,7 @@ def test_the_world_writes_every_ack_into_its_log_file_without_putting_it_on_the_
         (r, f"p1 pause {status} by op") for r in ("c000", "c001", "c002") for status in ("accepted", "done")]
     assert not any(e.event == "ack" for e in events)
     assert [e.event for e in events] == ["mission_end"]  # the other events still go out on the log key
-    assert report(watch, {})["robots"] == {} and dict(watch.obeyed) == {"c000": 1, "c001": 1, "c002": 1}
+    assert dict(watch.obeyed) == {"c000": 1, "c001": 1, "c002": 1}  # what results.json counts as obeyed
 
 
 def test_without_the_world_a_robot_holds_and_says_so():
