@@ -198,7 +198,6 @@ def run(args: argparse.Namespace) -> int:
                 started.append(True)
                 launcher.refusals()
 
-        bus.subscribe(keys.LOG, typed(MissionEvent, on_start))
         # the scenario's operator commands, sent from the operator's session at their mission times
         script = CommandPlayer(() if args.lockstep else scenario.commands)
         mission_clock = MissionClock()
@@ -229,7 +228,11 @@ def run(args: argparse.Namespace) -> int:
         live_refusals = report_refusals
         bus.subscribe(keys.ALL_STATES, typed(RobotState, watch.on_state))
         bus.subscribe(keys.WORLD_SCORE, typed(Score, watch.on_score))
-        bus.subscribe(keys.LOG, typed(MissionEvent, watch.on_event))
+
+        def on_event(key: str, event: MissionEvent) -> None:  # one subscription: each event decoded once
+            on_start(key, event)
+            watch.on_event(key, event)
+        bus.subscribe(keys.LOG, typed(MissionEvent, on_event))
         bus.subscribe(keys.ALL_ACKS, typed(Ack, watch.on_ack))
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
