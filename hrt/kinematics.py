@@ -37,6 +37,8 @@ NonNegative = Annotated[float, msgspec.Meta(ge=0, le=1e12)]
 # per call is then most of the work (a step of the paper's six robots took 130 us in numpy, most of it in
 # calls on arrays of six). The same formulas, in the same order: the same floats (tests/test_speed_identity.py).
 SMALL_FLEET = 16
+# Up to this many pairs, a pass of the safety reflex (KinematicFleet._refuse_unsafe) runs on Python floats.
+FEW_PAIRS = 48
 
 MODE_CODES = {mode: code for code, mode in enumerate(BodyMode)}
 MODES = list(BodyMode)
@@ -475,36 +477,79 @@ class KinematicFleet:
         limit = np.minimum(np.sqrt(d0[:, 0] * d0[:, 0] + d0[:, 1] * d0[:, 1]), self.safety_distance_m) - 1e-9
         pa, pb, p0, plimit = a, b, d0, limit  # the pairs this pass looks at
         reverted = np.zeros(n, dtype=bool)
+        # robots whose move in ``result`` is none (or reverted): a pair of two such robots can never be worse
+        # (its relative step is zero), and a robot at rest stays so, so such pairs are dropped for good
+        rest = (result[:, 0] == xy[:, 0]) & (result[:, 1] == xy[:, 1])
         for _ in range(n):  # each pass reverts at least one robot, so this ends
-            dd = (result[pa] - xy[pa]) - (result[pb] - xy[pb])
-            dx, dy = dd[:, 0], dd[:, 1]
-            dd2 = dx * dx + dy * dy
-            t = np.clip(-(p0[:, 0] * dx + p0[:, 1] * dy) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
-            cx, cy = p0[:, 0] + dx * t, p0[:, 1] + dy * t  # closest approach during the step
-            worse = (np.sqrt(cx * cx + cy * cy) < plimit) & (dd2 > 0)
-            if not worse.any():
-                break
-            wa, wb = pa[worse], pb[worse]
-            a_first = (energy[wa] < energy[wb]) | ((energy[wa] == energy[wb]) & (wa < wb))
-            loser = np.where(a_first, wb, wa)
-            winner = np.where(a_first, wa, wb)
-            loser_moved = (result[loser, 0] != xy[loser, 0]) | (result[loser, 1] != xy[loser, 1])
-            revert = np.where(loser_moved, loser, winner)
-            if only is not None:
-                # a robot whose move is already accepted keeps it; the one still being tried gives way
-                keep = tried[revert]
-                other = np.where(revert == loser, winner, loser)
-                revert = np.where(keep, revert, other)
+            if len(pa) <= FEW_PAIRS:
+                revert = self._pass_few(result, pa, pb, p0, plimit, None if only is None else tried)
+                if revert is None:
+                    break
+            else:
+                dd = (result[pa] - xy[pa]) - (result[pb] - xy[pb])
+                dx, dy = dd[:, 0], dd[:, 1]
+                dd2 = dx * dx + dy * dy
+                t = np.clip(-(p0[:, 0] * dx + p0[:, 1] * dy) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
+                cx, cy = p0[:, 0] + dx * t, p0[:, 1] + dy * t  # closest approach during the step
+                worse = (np.sqrt(cx * cx + cy * cy) < plimit) & (dd2 > 0)
+                if not worse.any():
+                    break
+                wa, wb = pa[worse], pb[worse]
+                a_first = (energy[wa] < energy[wb]) | ((energy[wa] == energy[wb]) & (wa < wb))
+                loser = np.where(a_first, wb, wa)
+                winner = np.where(a_first, wa, wb)
+                loser_moved = (result[loser, 0] != xy[loser, 0]) | (result[loser, 1] != xy[loser, 1])
+                revert = np.where(loser_moved, loser, winner)
+                if only is not None:
+                    # a robot whose move is already accepted keeps it; the one still being tried gives way
+                    keep = tried[revert]
+                    other = np.where(revert == loser, winner, loser)
+                    revert = np.where(keep, revert, other)
             just = np.zeros(n, dtype=bool)
             just[revert] = True
             revert = np.flatnonzero(just)
             result[revert] = xy[revert]
             reverted |= just
+            rest |= just
+            live = ~(rest[a] & rest[b])
+            a, b, d0, limit = a[live], b[live], d0[live], limit[live]
             # Every pair found worse lost a move; a pair that was not worse and kept both moves is still not
             # worse. So only the pairs of a robot just reverted need looking at again.
             again = just[a] | just[b]
             pa, pb, p0, plimit = a[again], b[again], d0[again], limit[again]
         return np.flatnonzero(reverted)
+
+    def _pass_few(self, result: np.ndarray, pa: np.ndarray, pb: np.ndarray, p0: np.ndarray, plimit: np.ndarray,
+                  tried: np.ndarray | None) -> list[int] | None:
+        """One pass of :meth:`_refuse_unsafe` over a few pairs, on Python floats: the robots it reverts (None
+        when no pair is worse). The same formulas in the same order as the array pass, so the same floats and
+        the same robots (numpy's cost per call was most of a pass over a handful of pairs, and a crowd at the
+        berths takes dozens of passes)."""
+        ia, ib = pa.tolist(), pb.tolist()
+        ra, rb, xa, xb = result[pa].tolist(), result[pb].tolist(), self.xy[pa].tolist(), self.xy[pb].tolist()
+        ea, eb = self.energy[pa].tolist(), self.energy[pb].tolist()
+        revert = []
+        for k, ((p0x, p0y), lim) in enumerate(zip(p0.tolist(), plimit.tolist())):
+            (rax, ray), (rbx, rby), (xax, xay), (xbx, xby) = ra[k], rb[k], xa[k], xb[k]
+            dx = (rax - xax) - (rbx - xbx)
+            dy = (ray - xay) - (rby - xby)
+            dd2 = dx * dx + dy * dy
+            if not dd2 > 0:
+                continue
+            t = min(max(-(p0x * dx + p0y * dy) / dd2, 0.0), 1.0)
+            cx, cy = p0x + dx * t, p0y + dy * t
+            if not math.sqrt(cx * cx + cy * cy) < lim:
+                continue
+            i, j = ia[k], ib[k]
+            if ea[k] < eb[k] or (ea[k] == eb[k] and i < j):  # i goes first
+                loser, winner, loser_moved = j, i, rbx != xbx or rby != xby
+            else:
+                loser, winner, loser_moved = i, j, rax != xax or ray != xay
+            r = loser if loser_moved else winner
+            if tried is not None and not tried[r]:
+                r = winner if r == loser else loser
+            revert.append(r)
+        return revert or None
 
     # -- views ---------------------------------------------------------------------------------------------
 

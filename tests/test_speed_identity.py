@@ -529,3 +529,61 @@ def test_a_small_fleets_movers_and_headings_are_the_array_codes(n, seed, monkeyp
         found += len(small[0])
         fleet.step(0.25)
     assert found > 0
+
+
+# -- the safety reflex's passes over a few pairs on Python floats, against its array pass -------------------
+
+
+def array_passes(fleet: KinematicFleet):
+    """``fleet.step`` with every pass of the reflex on arrays, however few its pairs (the reference)."""
+    from hrt import kinematics
+
+    step = fleet.step
+
+    def stepped(dt_s, energy_factor=None):
+        few, kinematics.FEW_PAIRS = kinematics.FEW_PAIRS, -1
+        try:
+            step(dt_s, energy_factor)
+        finally:
+            kinematics.FEW_PAIRS = few
+
+    return stepped
+
+
+@pytest.mark.parametrize("n, seed", [(6, 0), (40, 2), (150, 3), (400, 4)])
+def test_the_reflex_passes_over_few_pairs_refuse_as_its_array_passes(n, seed):
+    from hrt import kinematics
+
+    few, reference = crowd(n, seed), crowd(n, seed)
+    reference.step = array_passes(reference)
+    passes = {"few": 0}
+    pass_few = kinematics.KinematicFleet._pass_few
+
+    def counted(self, *args):
+        passes["few"] += 1
+        return pass_few(self, *args)
+
+    few._pass_few = counted.__get__(few)
+    for step in range(40):
+        few.step(0.25)
+        reference.step(0.25)
+        assert whole_state(few) == whole_state(reference), f"step {step}"
+    assert few.blocked_moves > 0 and passes["few"] > 0  # the crowd made the reflex refuse, in passes of few pairs
+
+
+@pytest.mark.parametrize("name, decisions", [("large", 40), ("3C3O-C", 200)])
+def test_a_trial_with_the_reflex_on_few_pairs_moves_as_on_arrays(name, decisions):
+    scenario = load_scenario(name)
+    few, reference = Trial(scenario, seed=6, bus=InMemoryBus()), Trial(scenario, seed=6, bus=InMemoryBus())
+    reference.fleet.step = array_passes(reference.fleet)
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    for decision in range(decisions):
+        for trial in (few, reference):
+            trial.decide()
+            for _ in range(decide_every):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+        assert whole_state(few.fleet) == whole_state(reference.fleet), f"decision {decision}"
+    assert few.result() == reference.result()
+    assert few.fleet.blocked_moves > 0 or name != "large"
