@@ -175,6 +175,62 @@ def _shared_open(b: RobotBeliefs, carry: bool) -> tuple[np.ndarray, np.ndarray, 
     return opened
 
 
+NEAR_LOOKS = (24, 96, 512)  # how many of the victims nearest its berth a robot of capacity 1 looks at, in turn
+BERTH_NEAREST_KEPT = NEAR_LOOKS[-1]  # victims nearest its berth it keeps in order (beyond, the full path runs)
+
+
+def _berth_nearest(victim_xy: np.ndarray, bx: float, by: float) -> tuple:
+    """The victims nearest a berth, in order of distance: (their ids in that order, their distances in that
+    order, the distance of the nearest one not kept; inf when all are kept)."""
+    back_m = np.hypot(victim_xy[:, 0] - bx, victim_xy[:, 1] - by)
+    if len(back_m) > BERTH_NEAREST_KEPT:
+        part = np.argpartition(back_m, BERTH_NEAREST_KEPT)
+        beyond_m = float(back_m[part[BERTH_NEAREST_KEPT]])
+        kept = part[:BERTH_NEAREST_KEPT]
+    else:
+        beyond_m, kept = math.inf, np.arange(len(back_m))
+    order = kept[np.argsort(back_m[kept], kind="stable")]
+    return order, back_m[order], beyond_m
+
+
+_versions: tuple | None = None  # (positions array, tick last checked, a copy of its contents, version)
+
+
+def _positions_version(xy: np.ndarray, now_s: float) -> int:
+    """A number that changes whenever the contents of the shared positions array ``xy`` (the world's, held by
+    every robot that sees the whole area) change: checked against a copy once per tick (victims are put down
+    elsewhere between ticks, never during the robots' ticks)."""
+    global _versions
+    cached = _versions
+    if cached is not None and cached[0] is xy:
+        if cached[1] == now_s:
+            return cached[3]
+        if np.array_equal(cached[2], xy):
+            _versions = (xy, now_s, cached[2], cached[3])
+            return cached[3]
+        version = cached[3] + 1
+    else:
+        version = 0 if cached is None else cached[3] + 1
+    _versions = (xy, now_s, xy.copy(), version)
+    return version
+
+
+_mask_cache: tuple | None = None
+
+
+def _open_mask(ids: np.ndarray, victim_count: int) -> np.ndarray:
+    """``ids`` as a bool mask over the victims; built once for the shared open ids of a tick (read-only)."""
+    global _mask_cache
+    cached = _mask_cache
+    if cached is not None and cached[0] is ids and len(cached[1]) == victim_count:
+        return cached[1]
+    mask = np.zeros(victim_count, dtype=bool)
+    mask[ids] = True
+    mask.flags.writeable = False
+    _mask_cache = (ids, mask)
+    return mask
+
+
 @dataclass
 class SeenAll:
     """What a robot whose sensing covers the whole area sees: every victim (shared, read-only arrays)."""
@@ -226,6 +282,7 @@ class RobotBrain:
         self.goal_xy = beliefs.berth_xy.copy()
         self.goal_owner: object = None
         self._open_ids = _NO_IDS  # the victims it could take, last time it looked (for planning a round)
+        self._berth_nearest: tuple | None = None  # the victims nearest its berth (_berth_nearest)
         area = self.constants.rescue_area
         corners = np.array(
             [[area.x_min_m, area.y_min_m], [area.x_min_m, area.y_max_m], [area.x_max_m, area.y_min_m],
@@ -555,6 +612,9 @@ class RobotBrain:
         bx, by = b.berth_xy.tolist()
         home_m = _hypot(x - bx, y - by) + self._berth_to_charger_m
         self._open_ids = ids
+        if (carry and b.capacity == 1 and b.known_shared and not b.load and len(ids) > CANDIDATES_KEPT + 1
+                and self._plan_single_nearby(ids, x, y, bx, by)):
+            return
         if len(ids):
             to_m = np.hypot(vx - x, vy - y)
             back_m = np.hypot(vx - bx, vy - by)
@@ -587,6 +647,65 @@ class RobotBrain:
             b.energy_needed_fraction = home_m * epm  # it will search: keep the way home
         else:
             b.energy_needed_fraction = 0.0
+
+    def _plan_single_nearby(self, ids: np.ndarray, x: float, y: float, bx: float, by: float) -> bool:
+        """:meth:`_plan_candidates` for a robot of capacity 1 holding the world's snapshot, from the few open
+        victims nearest its berth instead of all of them; False (nothing set) when those few cannot prove
+        the answer, and the full computation runs.
+
+        With a share of 1, a victim's cost and its trip energy both grow with ``s = to_m + back_m`` alone, so
+        feasibility keeps a prefix of the victims in order of ``s``, and the chosen ones are the 8 smallest.
+        Every victim has ``s >= 2 * back_m - home`` (``home``: the robot's distance from its berth), and the
+        victims are scanned in order of ``back_m`` (fixed per robot while the snapshot's positions stay the same:
+        :func:`_positions_version`), so once 9 open victims are found with ``s`` below
+        that bound for all the others, they are the 9 smallest of all. Their values are computed by the same
+        formulas as the full path (the same floats); a tie between the 8th and 9th cost, which the full path
+        settles by ``argpartition``'s own order, falls back to it."""
+        b = self.beliefs
+        version = _positions_version(b.victim_xy, b.now_s)
+        near = self._berth_nearest
+        if near is None or near[0] is not b.victim_xy or near[1] != version or near[2] != (bx, by):
+            near = self._berth_nearest = (b.victim_xy, version, (bx, by)) + _berth_nearest(b.victim_xy, bx, by)
+        _, _, _, order, back_sorted, beyond_m = near
+        open_mask = _open_mask(ids, len(b.victim_xy))
+        home = _hypot(x - bx, y - by)
+        kept = len(order)
+        nine = None
+        for k in NEAR_LOOKS:
+            k = min(k, kept)
+            look = order[:k]
+            is_open = open_mask[look]
+            found = look[is_open]
+            if len(found) > CANDIDATES_KEPT:
+                vxy = b.victim_xy[found]
+                to_m = np.hypot(vxy[:, 0] - x, vxy[:, 1] - y)
+                back_m = back_sorted[:k][is_open]
+                s_m = to_m + back_m
+                nine = np.argpartition(s_m, CANDIDATES_KEPT)[:CANDIDATES_KEPT + 1]
+                nine = nine[np.argsort(s_m[nine], kind="stable")]  # the 9 smallest s of those looked at, in order
+                bound_m = 2.0 * (back_sorted[k] if k < kept else beyond_m) - home  # s of any victim not looked at
+                if s_m[nine[-1]] < bound_m * (1.0 - 1e-9) - 1e-9:
+                    break
+                nine = None
+            if k == kept:
+                break
+        if nine is None:
+            return False
+        found, to_m, back_m = found[nine], to_m[nine], back_m[nine]
+        cost_s = (to_m + back_m / 1) / b.speed_m_s
+        trip_energy = (to_m + back_m + self._berth_to_charger_m) * b.energy_per_m
+        feasible = b.energy_fraction - trip_energy >= self.thresholds.recharge_below
+        if feasible.all():  # more than 8 feasible: the 8 cheapest
+            if cost_s[CANDIDATES_KEPT - 1] == cost_s[CANDIDATES_KEPT]:
+                return False  # a tie at the cut: the full path's argpartition decides which
+            found, cost_s = found[:CANDIDATES_KEPT], cost_s[:CANDIDATES_KEPT]
+        else:  # a prefix of the nine, and no other victim, is feasible
+            found, cost_s = found[feasible], cost_s[feasible]
+        by_cost = np.lexsort((found, cost_s))
+        b.candidates = found[by_cost]
+        b.candidate_cost_s = cost_s[by_cost]
+        b.energy_needed_fraction = 0.0 if len(b.candidates) else float(trip_energy.min())
+        return True
 
     def nearest_agent_m(self) -> float:
         """How far the closest other robot it knows of is: the members of the conflict group it is in (the only

@@ -72,3 +72,68 @@ def test_the_shortcuts_answer_as_the_plain_formulas_through_a_trial(name):
     if name != "large":
         assert flipped > 0
 
+
+
+# -- a robot of capacity 1 that sees the whole area plans from the victims nearest its berth ------------------
+
+
+def plans(trial: Trial) -> list:
+    return [(b.beliefs.candidates.tobytes(), b.beliefs.candidates.dtype, b.beliefs.candidate_cost_s.tobytes(),
+             repr(b.beliefs.energy_needed_fraction), b._open_ids.tobytes()) for b in trial.brains]
+
+
+def wide_large(robots: int):
+    """The large scenario's mix at ``robots`` robots and two victims per robot (the benchmark's rows)."""
+    from hrt.scenario import parse_scenario
+
+    carriers, suppliers = round(robots * 0.4), round(robots * 0.1)
+    return parse_scenario(f"""
+name = "large-{robots}"
+robots = "paper"
+cooperative = true
+[team]
+carrier = {carriers}
+supplier = {suppliers}
+observer = {robots - carriers - suppliers}
+[map]
+base = "large"
+[map.world]
+victims = {2 * robots}
+victim_clusters = {max(1, robots // 25)}
+""", "test scenario")
+
+
+@pytest.mark.parametrize("name, decisions", [("6O", 300), ("3C3O-C", 300), ("humans-3", 200), ("large", 30),
+                                             ("wide-300", 60)])
+def test_a_single_robot_plans_from_its_berths_nearest_victims_as_from_all(name, decisions, monkeypatch):
+    from hrt import brain
+    from hrt.bus import InMemoryBus
+
+    scenario = wide_large(300) if name == "wide-300" else load_scenario(name)
+    fast, full = Trial(scenario, seed=5, bus=InMemoryBus()), Trial(scenario, seed=5, bus=InMemoryBus())
+    for trial in (fast, full):
+        n = len(trial.fleet)
+        trial.fleet.energy[:] = 0.32 + 0.1 * (np.arange(n) % 7) / 7  # some cannot afford the far victims
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    nearby = brain.RobotBrain._plan_single_nearby
+    answered = {True: 0, False: 0}
+
+    def counted(self, *args):
+        got = nearby(self, *args)
+        answered[got] += 1
+        return got
+
+    for decision in range(decisions):
+        monkeypatch.setattr(brain.RobotBrain, "_plan_single_nearby", counted)
+        fast.decide()
+        monkeypatch.setattr(brain.RobotBrain, "_plan_single_nearby", lambda self, *args: False)
+        full.decide()
+        assert plans(fast) == plans(full), f"decision {decision}"
+        for _ in range(decide_every):
+            for trial in (fast, full):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+    assert fast.result() == full.result()
+    if name in ("large", "wide-300", "6O"):
+        assert answered[True] > 0  # the shortcut did answer
