@@ -27,6 +27,7 @@ every stop and never reads. The tree's shape must not change after the engine is
 
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import py_trees
@@ -57,14 +58,21 @@ def _checked(node: Behaviour, status: object) -> Status:
 
 def _hook(node: Behaviour, name: str) -> Callable | None:
     """The node's ``initialise`` or ``terminate``, or None when its class keeps py_trees' empty default."""
-    if getattr(type(node), name) is getattr(Behaviour, name):
+    if _keeps(type(node), name, (Behaviour,)):
         return None
     return getattr(node, name)
 
 
 def _own_method(node: Behaviour, name: str, *owners: type) -> bool:
     """Whether ``node``'s class takes method ``name`` unchanged from one of ``owners``."""
-    method = getattr(type(node), name)
+    return _keeps(type(node), name, owners)
+
+
+@functools.cache
+def _keeps(cls: type, name: str, owners: tuple[type, ...]) -> bool:
+    """Whether class ``cls`` takes method ``name`` unchanged from one of ``owners`` (asked once per class: a
+    thousand robots' trees are made of the same few classes)."""
+    method = getattr(cls, name)
     return any(method is getattr(owner, name) for owner in owners)
 
 
