@@ -708,6 +708,8 @@ def _exactly_within(pairs: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray, radiu
     """The candidate ``pairs`` whose points are closer than ``radius_m`` by one fixed formula."""
     pairs = pairs.reshape(-1, 2).astype(np.intp, copy=False)
     i, j = pairs[:, 0], pairs[:, 1]
-    d = a_xy[i] - b_xy[j]
-    keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < radius_m * radius_m
+    # by columns (the same differences as of the rows, gathered faster)
+    dx = a_xy[:, 0].take(i) - b_xy[:, 0].take(j)
+    dy = a_xy[:, 1].take(i) - b_xy[:, 1].take(j)
+    keep = dx * dx + dy * dy < radius_m * radius_m
     return pairs[keep]

@@ -58,6 +58,24 @@ FEW_PAIRS = 32  # up to this many candidate pairs, the monitor measures them on 
 # cost was most of the work for the paper's six robots)
 
 
+def _components(a: np.ndarray, b: np.ndarray) -> tuple[list[list[int]]]:
+    """The connected components of the graph of edges (a[k], b[k]), as the monitor's union-find gives them:
+    each its nodes ascending, the components in order of their smallest node (scipy's search, for many
+    edges)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    nodes, index = np.unique(np.concatenate([a, b]), return_inverse=True)
+    m, k = len(nodes), len(a)
+    graph = coo_matrix((np.ones(k, dtype=np.int8), (index[:k], index[k:])), shape=(m, m))
+    _, labels = connected_components(graph, directed=False)
+    by_label = np.argsort(labels, kind="stable")  # nodes of each component together, ascending within
+    cuts = np.flatnonzero(np.diff(labels[by_label])) + 1
+    components = [nodes[part].tolist() for part in np.split(by_label, cuts)]
+    components.sort(key=lambda c: c[0])
+    return (components,)
+
+
 class CollisionMonitor:
     """Finds conflict groups in a fleet (every decision tick) and announces them on the bus.
 
@@ -83,17 +101,26 @@ class CollisionMonitor:
             a, b = self._closing_few(pairs, xy, velocity, heading, speed)
         else:
             a, b = pairs[:, 0], pairs[:, 1]
-            dp = xy[a] - xy[b]
-            dv = velocity[a] - velocity[b]
-            dv2 = (dv * dv).sum(axis=1)
-            t_cpa = np.clip(-(dp * dv).sum(axis=1) / np.maximum(dv2, 1e-12), 0.0, self.horizon_s)
-            closest = np.hypot(*(dp + dv * t_cpa[:, None]).T)
             # only two moving robots have a way to settle; one standing still is avoided by the safety reflex
-            both_moving = (speed[a] > 0) & (speed[b] > 0) & heading[a].any(axis=1) & heading[b].any(axis=1)
-            closing = both_moving & ((dp * dv).sum(axis=1) < 0) & (closest < self.conflict_distance_m)
+            moving = (speed > 0) & ((heading[:, 0] != 0) | (heading[:, 1] != 0))
+            keep = moving[a] & moving[b]
+            a, b = a[keep], b[keep]
+            # closing in first (cheap), then the closest approach of those only: the same formulas, on fewer
+            # pairs (a sum over the two columns is the two products added, as numpy's sum of two)
+            dpx, dpy = xy[a, 0] - xy[b, 0], xy[a, 1] - xy[b, 1]
+            dvx, dvy = velocity[a, 0] - velocity[b, 0], velocity[a, 1] - velocity[b, 1]
+            dot = dpx * dvx + dpy * dvy
+            keep = dot < 0
+            a, b, dpx, dpy, dvx, dvy, dot = a[keep], b[keep], dpx[keep], dpy[keep], dvx[keep], dvy[keep], dot[keep]
+            dv2 = dvx * dvx + dvy * dvy
+            t_cpa = np.clip(-dot / np.maximum(dv2, 1e-12), 0.0, self.horizon_s)
+            closest = np.hypot(dpx + dvx * t_cpa, dpy + dvy * t_cpa)
+            closing = closest < self.conflict_distance_m
             a, b = a[closing], b[closing]
         if len(a) == 0:
             return []
+        if len(a) > FEW_PAIRS:
+            return self._groups(*_components(a, b), robot_ids, xy, heading, energy)
         parent = {int(i): int(i) for i in np.concatenate([a, b])}
 
         def find(i: int) -> int:
@@ -109,15 +136,23 @@ class CollisionMonitor:
         groups: dict[int, list[int]] = {}
         for i in sorted(parent):
             groups.setdefault(find(i), []).append(i)
+        return self._groups([members for _, members in sorted(groups.items())], robot_ids, xy, heading, energy)
+
+    @staticmethod
+    def _groups(components: list[list[int]], robot_ids: list[str], xy: np.ndarray, heading: np.ndarray,
+                energy: np.ndarray) -> list[ConflictGroup]:
+        """The conflict groups of ``components`` (each its robots' indices, ascending; the components by their
+        smallest index)."""
+        xy_l, heading_l, energy_l = xy.tolist(), heading.tolist(), energy.tolist()
         found = []
-        for _, members in sorted(groups.items()):
+        for members in components:
             ids = tuple(robot_ids[i] for i in members)
-            energies = tuple(float(energy[i]) for i in members)
+            energies = tuple(energy_l[i] for i in members)
             found.append(ConflictGroup(
                 members=ids,
                 energy=energies,
-                xy=tuple((float(xy[i, 0]), float(xy[i, 1])) for i in members),
-                heading=tuple((float(heading[i, 0]), float(heading[i, 1])) for i in members),
+                xy=tuple(tuple(xy_l[i]) for i in members),
+                heading=tuple(tuple(heading_l[i]) for i in members),
                 first=right_of_way(ids, energies),
             ))
         return found

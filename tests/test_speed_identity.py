@@ -587,3 +587,30 @@ def test_a_trial_with_the_reflex_on_few_pairs_moves_as_on_arrays(name, decisions
         assert whole_state(few.fleet) == whole_state(reference.fleet), f"decision {decision}"
     assert few.result() == reference.result()
     assert few.fleet.blocked_moves > 0 or name != "large"
+
+
+# -- the collision monitor on many pairs (arrays, scipy's components), against its Python code on every pair ---
+
+
+@pytest.mark.parametrize("robots, seed", [(40, 0), (300, 1), (1500, 2)])
+def test_the_monitor_on_many_pairs_finds_the_groups_its_python_code_finds(robots, seed, monkeypatch):
+    from hrt import negotiation
+
+    rng = np.random.default_rng(seed)
+    monitor = negotiation.CollisionMonitor(InMemoryBus(), conflict_distance_m=3.0, horizon_s=1.0)
+    side = 4.0 * np.sqrt(robots)  # a crowd: each robot has a few within reach
+    grouped = 0
+    for _ in range(6):
+        xy = rng.uniform(0.0, side, (robots, 2))
+        angle = rng.uniform(-np.pi, np.pi, robots)
+        heading = np.column_stack([np.cos(angle), np.sin(angle)])
+        heading[rng.random(robots) < 0.1] = 0.0  # some stand
+        speed = rng.choice([0.0, 1.0, 2.0, 5.0], robots)
+        energy = rng.choice([0.4, 0.6, 0.6, 0.9], robots)  # ties, broken by id
+        ids = [f"r{k:04d}" for k in range(robots)]
+        fast = monitor.detect(ids, xy, heading, speed, energy)
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 10**9)  # every pair on Python floats, union-find
+        assert monitor.detect(ids, xy, heading, speed, energy) == fast
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 32)
+        grouped += sum(len(g.members) > 2 for g in fast)
+    assert grouped > 0  # groups of more than two robots were found
