@@ -472,34 +472,39 @@ class KinematicFleet:
             tried[only] = True
             keep = tried[a] | tried[b]
             a, b = a[keep], b[keep]
-        d0 = xy[a] - xy[b]
+        # by columns: the same differences as of the rows, gathered faster; a robot's step is result - xy, the
+        # same floats as the differences of the rows, and exactly 0 once reverted
+        x, y = xy[:, 0], xy[:, 1]
+        sx, sy = result[:, 0] - x, result[:, 1] - y
+        d0x, d0y = x.take(a) - x.take(b), y.take(a) - y.take(b)
         # closer than they are now, and than the safety distance
-        limit = np.minimum(np.sqrt(d0[:, 0] * d0[:, 0] + d0[:, 1] * d0[:, 1]), self.safety_distance_m) - 1e-9
-        pa, pb, p0, plimit = a, b, d0, limit  # the pairs this pass looks at
+        limit = np.minimum(np.sqrt(d0x * d0x + d0y * d0y), self.safety_distance_m) - 1e-9
+        pa, pb, p0x, p0y, plimit = a, b, d0x, d0y, limit  # the pairs this pass looks at
         reverted = np.zeros(n, dtype=bool)
         # robots whose move in ``result`` is none (or reverted): a pair of two such robots can never be worse
-        # (its relative step is zero), and a robot at rest stays so, so such pairs are dropped for good
-        rest = (result[:, 0] == xy[:, 0]) & (result[:, 1] == xy[:, 1])
+        # (its relative step is zero), and a robot at rest stays so, so such pairs are not looked at again
+        rest = (sx == 0) & (sy == 0)
+        first = pair_of = None  # the pairs of each robot, once a second pass is needed
         for _ in range(n):  # each pass reverts at least one robot, so this ends
             if len(pa) <= FEW_PAIRS:
-                revert = self._pass_few(result, pa, pb, p0, plimit, None if only is None else tried)
+                revert = self._pass_few(result, pa, pb, p0x, p0y, plimit, None if only is None else tried)
                 if revert is None:
                     break
             else:
-                dd = (result[pa] - xy[pa]) - (result[pb] - xy[pb])
-                dx, dy = dd[:, 0], dd[:, 1]
+                dx = sx.take(pa) - sx.take(pb)
+                dy = sy.take(pa) - sy.take(pb)
                 dd2 = dx * dx + dy * dy
-                t = np.clip(-(p0[:, 0] * dx + p0[:, 1] * dy) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
-                cx, cy = p0[:, 0] + dx * t, p0[:, 1] + dy * t  # closest approach during the step
+                t = np.clip(-(p0x * dx + p0y * dy) / np.where(dd2 > 0, dd2, 1.0), 0.0, 1.0)
+                cx, cy = p0x + dx * t, p0y + dy * t  # closest approach during the step
                 worse = (np.sqrt(cx * cx + cy * cy) < plimit) & (dd2 > 0)
                 if not worse.any():
                     break
                 wa, wb = pa[worse], pb[worse]
-                a_first = (energy[wa] < energy[wb]) | ((energy[wa] == energy[wb]) & (wa < wb))
+                ea, eb = energy.take(wa), energy.take(wb)
+                a_first = (ea < eb) | ((ea == eb) & (wa < wb))
                 loser = np.where(a_first, wb, wa)
                 winner = np.where(a_first, wa, wb)
-                loser_moved = (result[loser, 0] != xy[loser, 0]) | (result[loser, 1] != xy[loser, 1])
-                revert = np.where(loser_moved, loser, winner)
+                revert = np.where(rest.take(loser), winner, loser)  # the loser gives way, if it still moves
                 if only is not None:
                     # a robot whose move is already accepted keeps it; the one still being tried gives way
                     keep = tried[revert]
@@ -509,18 +514,27 @@ class KinematicFleet:
             just[revert] = True
             revert = np.flatnonzero(just)
             result[revert] = xy[revert]
+            sx[revert] = 0.0
+            sy[revert] = 0.0
             reverted |= just
             rest |= just
-            live = ~(rest[a] & rest[b])
-            a, b, d0, limit = a[live], b[live], d0[live], limit[live]
             # Every pair found worse lost a move; a pair that was not worse and kept both moves is still not
-            # worse. So only the pairs of a robot just reverted need looking at again.
-            again = just[a] | just[b]
-            pa, pb, p0, plimit = a[again], b[again], d0[again], limit[again]
+            # worse. So only the pairs of a robot just reverted need looking at again (a pair of two reverted
+            # robots comes twice, which changes nothing: a pass reverts a set).
+            if first is None:  # each robot's pairs (in any order), to find those of the robots just reverted
+                ends = np.concatenate([a, b])
+                pair_of = np.argsort(ends)
+                first = np.searchsorted(ends[pair_of], np.arange(n + 1))
+                pair_of %= len(a)
+            lo, counts = first[revert], first[revert + 1] - first[revert]
+            upto = np.cumsum(counts)
+            again = pair_of[np.arange(upto[-1]) + np.repeat(lo - (upto - counts), counts)]
+            again = again[~(rest.take(a.take(again)) & rest.take(b.take(again)))]
+            pa, pb, p0x, p0y, plimit = a[again], b[again], d0x[again], d0y[again], limit[again]
         return np.flatnonzero(reverted)
 
-    def _pass_few(self, result: np.ndarray, pa: np.ndarray, pb: np.ndarray, p0: np.ndarray, plimit: np.ndarray,
-                  tried: np.ndarray | None) -> list[int] | None:
+    def _pass_few(self, result: np.ndarray, pa: np.ndarray, pb: np.ndarray, p0x: np.ndarray, p0y: np.ndarray,
+                  plimit: np.ndarray, tried: np.ndarray | None) -> list[int] | None:
         """One pass of :meth:`_refuse_unsafe` over a few pairs, on Python floats: the robots it reverts (None
         when no pair is worse). The same formulas in the same order as the array pass, so the same floats and
         the same robots (numpy's cost per call was most of a pass over a handful of pairs, and a crowd at the
@@ -529,7 +543,7 @@ class KinematicFleet:
         ra, rb, xa, xb = result[pa].tolist(), result[pb].tolist(), self.xy[pa].tolist(), self.xy[pb].tolist()
         ea, eb = self.energy[pa].tolist(), self.energy[pb].tolist()
         revert = []
-        for k, ((p0x, p0y), lim) in enumerate(zip(p0.tolist(), plimit.tolist())):
+        for k, (p0x, p0y, lim) in enumerate(zip(p0x.tolist(), p0y.tolist(), plimit.tolist())):
             (rax, ray), (rbx, rby), (xax, xay), (xbx, xby) = ra[k], rb[k], xa[k], xb[k]
             dx = (rax - xax) - (rbx - xbx)
             dy = (ray - xay) - (rby - xby)
