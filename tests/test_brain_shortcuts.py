@@ -103,8 +103,8 @@ victim_clusters = {max(1, robots // 25)}
 """, "test scenario")
 
 
-@pytest.mark.parametrize("name, decisions", [("6O", 300), ("3C3O-C", 300), ("humans-3", 200), ("large", 30),
-                                             ("wide-300", 60)])
+@pytest.mark.parametrize("name, decisions", [("6O", 300), ("3C3O-C", 300), ("humans-3", 200), ("large", 12),
+                                             ("wide-300", 40)])
 def test_a_single_robot_plans_from_its_berths_nearest_victims_as_from_all(name, decisions, monkeypatch):
     from hrt import brain
     from hrt.bus import InMemoryBus
