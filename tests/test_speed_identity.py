@@ -550,7 +550,7 @@ def array_passes(fleet: KinematicFleet):
     return stepped
 
 
-@pytest.mark.parametrize("n, seed", [(6, 0), (40, 2), (150, 3), (400, 4)])
+@pytest.mark.parametrize("n, seed", [(24, 0), (40, 2), (150, 3), (400, 4)])  # above SMALL_FLEET: the array reflex
 def test_the_reflex_passes_over_few_pairs_refuse_as_its_array_passes(n, seed):
     from hrt import kinematics
 
