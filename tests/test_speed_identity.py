@@ -529,3 +529,88 @@ def test_a_small_fleets_movers_and_headings_are_the_array_codes(n, seed, monkeyp
         found += len(small[0])
         fleet.step(0.25)
     assert found > 0
+
+
+# -- the safety reflex's passes over a few pairs on Python floats, against its array pass -------------------
+
+
+def array_passes(fleet: KinematicFleet):
+    """``fleet.step`` with every pass of the reflex on arrays, however few its pairs (the reference)."""
+    from hrt import kinematics
+
+    step = fleet.step
+
+    def stepped(dt_s, energy_factor=None):
+        few, kinematics.FEW_PAIRS = kinematics.FEW_PAIRS, -1
+        try:
+            step(dt_s, energy_factor)
+        finally:
+            kinematics.FEW_PAIRS = few
+
+    return stepped
+
+
+@pytest.mark.parametrize("n, seed", [(24, 0), (40, 2), (150, 3), (400, 4)])  # above SMALL_FLEET: the array reflex
+def test_the_reflex_passes_over_few_pairs_refuse_as_its_array_passes(n, seed):
+    from hrt import kinematics
+
+    few, reference = crowd(n, seed), crowd(n, seed)
+    reference.step = array_passes(reference)
+    passes = {"few": 0}
+    pass_few = kinematics.KinematicFleet._pass_few
+
+    def counted(self, *args):
+        passes["few"] += 1
+        return pass_few(self, *args)
+
+    few._pass_few = counted.__get__(few)
+    for step in range(40):
+        few.step(0.25)
+        reference.step(0.25)
+        assert whole_state(few) == whole_state(reference), f"step {step}"
+    assert few.blocked_moves > 0 and passes["few"] > 0  # the crowd made the reflex refuse, in passes of few pairs
+
+
+@pytest.mark.parametrize("name, decisions", [("large", 24), ("3C3O-C", 200)])
+def test_a_trial_with_the_reflex_on_few_pairs_moves_as_on_arrays(name, decisions):
+    scenario = load_scenario(name)
+    few, reference = Trial(scenario, seed=6, bus=InMemoryBus()), Trial(scenario, seed=6, bus=InMemoryBus())
+    reference.fleet.step = array_passes(reference.fleet)
+    sim = scenario.simulation
+    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+    for decision in range(decisions):
+        for trial in (few, reference):
+            trial.decide()
+            for _ in range(decide_every):
+                trial.fleet.step(sim.physics_dt_s)
+                trial.clock.advance(sim.physics_dt_s)
+        assert whole_state(few.fleet) == whole_state(reference.fleet), f"decision {decision}"
+    assert few.result() == reference.result()
+    assert few.fleet.blocked_moves > 0 or name != "large"
+
+
+# -- the collision monitor on many pairs (arrays, scipy's components), against its Python code on every pair ---
+
+
+@pytest.mark.parametrize("robots, seed", [(40, 0), (300, 1), (1500, 2)])
+def test_the_monitor_on_many_pairs_finds_the_groups_its_python_code_finds(robots, seed, monkeypatch):
+    from hrt import negotiation
+
+    rng = np.random.default_rng(seed)
+    monitor = negotiation.CollisionMonitor(InMemoryBus(), conflict_distance_m=3.0, horizon_s=1.0)
+    side = 4.0 * np.sqrt(robots)  # a crowd: each robot has a few within reach
+    grouped = 0
+    for _ in range(6):
+        xy = rng.uniform(0.0, side, (robots, 2))
+        angle = rng.uniform(-np.pi, np.pi, robots)
+        heading = np.column_stack([np.cos(angle), np.sin(angle)])
+        heading[rng.random(robots) < 0.1] = 0.0  # some stand
+        speed = rng.choice([0.0, 1.0, 2.0, 5.0], robots)
+        energy = rng.choice([0.4, 0.6, 0.6, 0.9], robots)  # ties, broken by id
+        ids = [f"r{k:04d}" for k in range(robots)]
+        fast = monitor.detect(ids, xy, heading, speed, energy)
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 10**9)  # every pair on Python floats, union-find
+        assert monitor.detect(ids, xy, heading, speed, energy) == fast
+        monkeypatch.setattr(negotiation, "FEW_PAIRS", 32)
+        grouped += sum(len(g.members) > 2 for g in fast)
+    assert grouped > 0  # groups of more than two robots were found
