@@ -3,7 +3,8 @@
 :class:`MissionWatch` collects, as a mission runs, every robot's states (its trajectory, distance and energy
 spent), the score, the log's events, the commands each robot accepted (from its acks) and the end.
 :func:`report` turns that into one document (written as ``results.json``): rescued, energy per rescued, and per
-robot its distance, energy, rounds, recharges, the victims it delivered and the operator commands it obeyed. :func:`write_map` draws the trajectories (PNG).
+robot its distance, energy, rounds, recharges, the victims it delivered and the operator commands it obeyed.
+:func:`write_map` draws the trajectories (PNG).
 """
 
 from __future__ import annotations
