@@ -246,7 +246,7 @@ class Trial:
     def run(self) -> TrialResult:
         sim = self.scenario.simulation
         steps = int(round(sim.duration_s / sim.physics_dt_s))
-        decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
+        decide_every = sim.steps_per_decision
         hazards = bool(self.scenario.world.hazards)
         for step in range(steps):
             if step % decide_every == 0:

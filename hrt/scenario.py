@@ -81,6 +81,11 @@ class SimulationSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     safety_distance_m: NonNegative = 1.5
     conflict_distance_m: NonNegative = 3.0  # robots predicted to pass closer than this negotiate
 
+    @property
+    def steps_per_decision(self) -> int:
+        """Physics steps from one decision tick to the next (at least one)."""
+        return max(1, int(round(self.decision_dt_s / self.physics_dt_s)))
+
 
 class MapFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     world: WorldSpec

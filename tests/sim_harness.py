@@ -84,3 +84,12 @@ def advance(trial: Trial, seconds: float) -> None:
     for _ in range(int(round(seconds / dt))):
         trial.fleet.step(dt)
         trial.clock.advance(dt)
+
+
+def between_decisions(trial: Trial) -> None:
+    """Physics only, from one decision tick to the next: the steps :meth:`Trial.run` makes between two
+    decisions (without hazards or people)."""
+    sim = trial.scenario.simulation
+    for _ in range(sim.steps_per_decision):
+        trial.fleet.step(sim.physics_dt_s)
+        trial.clock.advance(sim.physics_dt_s)

@@ -19,6 +19,7 @@ from hrt.brain import _hypot
 from hrt.needs import basic_met
 from hrt.runner import Trial
 from hrt.scenario import load_scenario, packaged_names
+from sim_harness import between_decisions
 
 
 
@@ -44,8 +45,6 @@ def test_the_shortcuts_answer_as_the_plain_formulas_through_a_trial(name):
     trial = Trial(scenario, seed=5)
     n = len(trial.fleet)
     trial.fleet.energy[:] = 0.31 + 0.2 * (np.arange(n) % 5) / 5  # some run low: the basic need flips
-    sim = scenario.simulation
-    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
     brains = trial.brains if n <= 50 else trial.brains[::37]
     flipped = moving_there = arrived = 0
     for decision in range(8 if name == "large" else 80):
@@ -65,9 +64,7 @@ def test_the_shortcuts_answer_as_the_plain_formulas_through_a_trial(name):
                              and brain.goal_owner is owner)
                     assert brain.moving_to(target, owner) == plain
                     moving_there += plain
-        for _ in range(decide_every):
-            trial.fleet.step(sim.physics_dt_s)
-            trial.clock.advance(sim.physics_dt_s)
+        between_decisions(trial)
     assert moving_there > 0 and arrived > 0  # both answers were seen both ways
     if name != "large":
         assert flipped > 0
@@ -114,8 +111,6 @@ def test_a_single_robot_plans_from_its_berths_nearest_victims_as_from_all(name, 
     for trial in (fast, full):
         n = len(trial.fleet)
         trial.fleet.energy[:] = 0.32 + 0.1 * (np.arange(n) % 7) / 7  # some cannot afford the far victims
-    sim = scenario.simulation
-    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
     nearby = brain.RobotBrain._plan_single_nearby
     answered = {True: 0, False: 0}
 
@@ -130,10 +125,8 @@ def test_a_single_robot_plans_from_its_berths_nearest_victims_as_from_all(name, 
         monkeypatch.setattr(brain.RobotBrain, "_plan_single_nearby", lambda self, *args: False)
         full.decide()
         assert plans(fast) == plans(full), f"decision {decision}"
-        for _ in range(decide_every):
-            for trial in (fast, full):
-                trial.fleet.step(sim.physics_dt_s)
-                trial.clock.advance(sim.physics_dt_s)
+        for trial in (fast, full):
+            between_decisions(trial)
     assert fast.result() == full.result()
     if name in ("large", "wide-300", "6O"):
         assert answered[True] > 0  # the shortcut did answer

@@ -18,6 +18,7 @@ from hrt.kinematics import KinematicFleet
 from hrt.runner import Trial
 from hrt.scenario import PAPER_SCENARIOS, load_scenario, packaged_names
 from hrt.world import Place, Rect, VictimStatus, World, WorldSpec
+from sim_harness import between_decisions
 
 DECISIONS = {"large": 12}  # a thousand robots ticked twice by py_trees: a few seconds of the suite
 
@@ -49,8 +50,6 @@ def test_the_lean_tick_decides_as_py_trees_after_every_decision(name):
         brain.tick = brain.tree.tick_once  # py_trees' own tick
     low_batteries(reference)
     low_batteries(lean)
-    sim = scenario.simulation
-    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
     preempted = 0
     for decision in range(DECISIONS.get(name, 120)):
         running = [{k for k, (status, _) in enumerate(robot) if status.name == "RUNNING"}
@@ -61,10 +60,8 @@ def test_the_lean_tick_decides_as_py_trees_after_every_decision(name):
         assert tree_states(lean) == states, f"decision {decision}"
         assert fleet_state(lean) == fleet_state(reference), f"decision {decision}"
         preempted += sum(1 for robot, was in zip(states, running) for k in was if robot[k][0].name == "INVALID")
-        for _ in range(decide_every):
-            for trial in (reference, lean):
-                trial.fleet.step(sim.physics_dt_s)
-                trial.clock.advance(sim.physics_dt_s)
+        for trial in (reference, lean):
+            between_decisions(trial)
     assert preempted > 0  # a running branch was cut off by a more urgent need at least once
     assert lean.result() == reference.result()
 
@@ -220,12 +217,9 @@ def test_a_robot_that_senses_no_victim_gets_what_indexing_by_no_id_gives(monkeyp
         return sensed(waiting, xy, needs, gone)
 
     monkeypatch.setattr(runner, "Sensed", checked)
-    sim = scenario.simulation
     for _ in range(150):
         trial.decide()
-        for _ in range(int(round(sim.decision_dt_s / sim.physics_dt_s))):
-            trial.fleet.step(sim.physics_dt_s)
-            trial.clock.advance(sim.physics_dt_s)
+        between_decisions(trial)
     assert seen["empty"] > 0 and seen["some"] > 0
 
 
@@ -348,14 +342,10 @@ def test_a_paper_trial_steps_as_on_the_array_path(name):
     scenario = load_scenario(name)
     small, reference = Trial(scenario, seed=4), Trial(scenario, seed=4)
     reference.fleet.step = array_step(reference.fleet)
-    sim = scenario.simulation
-    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
     for decision in range(400):
         for trial in (small, reference):
             trial.decide()
-            for _ in range(decide_every):
-                trial.fleet.step(sim.physics_dt_s)
-                trial.clock.advance(sim.physics_dt_s)
+            between_decisions(trial)
         assert whole_state(small.fleet) == whole_state(reference.fleet), f"decision {decision}"
     assert small.result() == reference.result()
 
@@ -386,14 +376,10 @@ def test_reports_shared_in_one_process_decide_as_reports_that_cross_the_wire(nam
     monkeypatch.setattr(runner, "_union", counted)
     scenario = load_scenario(name)
     shared, wired = Trial(scenario, seed=2, bus=InMemoryBus()), Trial(scenario, seed=2)  # the tests' encoding bus
-    sim = scenario.simulation
-    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
     for decision in range(decisions):
         for trial in (shared, wired):
             trial.decide()
-            for _ in range(decide_every):
-                trial.fleet.step(sim.physics_dt_s)
-                trial.clock.advance(sim.physics_dt_s)
+            between_decisions(trial)
         assert beliefs_state(shared) == beliefs_state(wired), f"decision {decision}"
         assert fleet_state(shared) == fleet_state(wired), f"decision {decision}"
     assert shared.result() == wired.result()
@@ -454,8 +440,6 @@ def test_open_victims_shared_by_snapshot_holders_are_each_robots_own(name, decis
     shared, own = Trial(scenario, seed=5, bus=InMemoryBus()), Trial(scenario, seed=5, bus=InMemoryBus())
     low_batteries(shared)
     low_batteries(own)
-    sim = scenario.simulation
-    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
     fast = brain._shared_open
     calls = {"shared": 0}
 
@@ -470,10 +454,8 @@ def test_open_victims_shared_by_snapshot_holders_are_each_robots_own(name, decis
         own.decide()
         assert plans_state(shared) == plans_state(own), f"decision {decision}"
         assert fleet_state(shared) == fleet_state(own), f"decision {decision}"
-        for _ in range(decide_every):
-            for trial in (shared, own):
-                trial.fleet.step(sim.physics_dt_s)
-                trial.clock.advance(sim.physics_dt_s)
+        for trial in (shared, own):
+            between_decisions(trial)
     assert shared.result() == own.result()
     assert calls["shared"] > 0
 
@@ -576,14 +558,10 @@ def test_a_trial_with_the_reflex_on_few_pairs_moves_as_on_arrays(name, decisions
     scenario = load_scenario(name)
     few, reference = Trial(scenario, seed=6, bus=InMemoryBus()), Trial(scenario, seed=6, bus=InMemoryBus())
     reference.fleet.step = array_passes(reference.fleet)
-    sim = scenario.simulation
-    decide_every = max(1, int(round(sim.decision_dt_s / sim.physics_dt_s)))
     for decision in range(decisions):
         for trial in (few, reference):
             trial.decide()
-            for _ in range(decide_every):
-                trial.fleet.step(sim.physics_dt_s)
-                trial.clock.advance(sim.physics_dt_s)
+            between_decisions(trial)
         assert whole_state(few.fleet) == whole_state(reference.fleet), f"decision {decision}"
     assert few.result() == reference.result()
     assert few.fleet.blocked_moves > 0 or name != "large"
