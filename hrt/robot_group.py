@@ -23,7 +23,6 @@ go together, and the world service gives back each one's tasks and victims as it
 
 from __future__ import annotations
 
-import logging
 import math
 from typing import Callable, Sequence
 
@@ -32,9 +31,8 @@ from hrt.bus import typed
 from hrt.capabilities import RobotKind
 from hrt.clock import Clock
 from hrt.messages import Command
-from hrt.robot_node import RobotNode
+from hrt.robot_node import Refusals, RobotNode
 
-_log = logging.getLogger("hrt.robot")
 KINDS = frozenset(kind.value for kind in RobotKind)
 
 
@@ -119,26 +117,19 @@ class GroupCommands:
             self._by_target.setdefault(node.robot_id, []).append(node)
             self._by_target.setdefault(node.kind.value, []).append(node)
         self._known = set(roster_ids) | KINDS
-        self.refused: dict[tuple[str, str], int] = {}
-        self._subscription = bus.subscribe(keys.ALL_COMMANDS, typed(Command, self._on_command, self._mismatch))
+        self.refused = Refusals()
+        self._subscription = bus.subscribe(keys.ALL_COMMANDS, typed(Command, self._on_command,
+                                                                    self.refused.mismatch(Command)))
 
     def _on_command(self, key: str, command: Command) -> None:
         target = key.split("/")[1]
         named = self._by_target.get(target)
         if named is None:
             if target not in self._known:
-                self._refuse(key, f"a command for {target!r}, which is no robot, kind or 'all' of this mission")
+                self.refused.add(key, f"a command for {target!r}, which is no robot, kind or 'all' of this mission")
             return
         for node in named:
             node.receive_command(key, command)
-
-    def _mismatch(self, key: str, payload) -> None:
-        self._refuse(key, f"a {type(payload).__name__} where a Command belongs")
-
-    def _refuse(self, key: str, why: str) -> None:
-        count = self.refused[(key, why)] = self.refused.get((key, why), 0) + 1
-        if count == 1:
-            _log.warning("dropped a message on %s: %s", key, why)
 
     def close(self) -> None:
         self._subscription.close()

@@ -58,6 +58,26 @@ from hrt.world_port import WorldPort
 log = logging.getLogger("hrt.robot")
 
 
+class Refusals(dict):
+    """Well-formed messages dropped all the same (of another type, naming victims it cannot have), counted per
+    (key, reason); the first of each is logged, with ``who`` in front, so that a flood makes one line."""
+
+    def __init__(self, who: str = "") -> None:
+        super().__init__()
+        self.who = who
+
+    def add(self, key: str, why: str) -> None:
+        count = self[(key, why)] = self.get((key, why), 0) + 1
+        if count == 1:
+            log.warning("%sdropped a message on %s: %s", self.who, key, why)
+
+    def mismatch(self, kind: type) -> Callable[[str, object], None]:
+        """A callback for :func:`hrt.bus.typed`: a payload of another type where a ``kind`` belongs."""
+        def mismatch(key: str, payload: object) -> None:
+            self.add(key, f"a {type(payload).__name__} where a {kind.__name__} belongs")
+        return mismatch
+
+
 class RobotNode:
     def __init__(self, bus: Bus, scenario: Scenario, robot_id: str, body: Body, clock: Clock, world: WorldPort,
                  assignment: TeamAssignment, advance_body: Callable[[float], None] | None = None,
@@ -88,8 +108,7 @@ class RobotNode:
         self.decisions = 0
         self.reports_out_of_range = 0
         self._team_subscriptions: list = []
-        # well-formed messages dropped all the same (of another type, naming victims it cannot have), per key and why
-        self.refused: dict[tuple[str, str], int] = {}
+        self.refused = Refusals(f"{robot_id}: ")
         self._subscriptions = [
             bus.subscribe(keys.CONFLICTS, self._typed(Conflicts, self._on_conflicts)),
             bus.subscribe(keys.ASSIGNMENT, self._typed(TeamAssignment, self._on_assignment)),
@@ -100,7 +119,7 @@ class RobotNode:
             # one subscription to every robot's commands, not three to its own keys: the node picks its own (so a
             # secured router's log of refused puts is never muddled by the subscriptions robots declare)
             self._subscriptions.append(
-                bus.subscribe(keys.ALL_COMMANDS, typed(Command, self.receive_command, self._refuse_mismatch(Command))))
+                bus.subscribe(keys.ALL_COMMANDS, typed(Command, self.receive_command, self.refused.mismatch(Command))))
         self._subscribe_team()
 
     # -- what arrives -------------------------------------------------------------------------------------
@@ -108,7 +127,7 @@ class RobotNode:
     def _typed(self, kind: type, callback, radio: bool = True):
         """``callback`` for payloads of ``kind`` (others refused and counted); with ``radio``, heard only while
         its link is up."""
-        mismatch = self._refuse_mismatch(kind)
+        mismatch = self.refused.mismatch(kind)
 
         def heard(key: str, payload) -> None:
             if radio and not self.link_up():
@@ -117,20 +136,15 @@ class RobotNode:
             callback(key, payload)
         return typed(kind, heard, mismatch)
 
-    def _refuse_mismatch(self, kind: type):
-        def mismatch(key: str, payload) -> None:
-            self._refuse(key, f"a {type(payload).__name__} where a {kind.__name__} belongs")
-        return mismatch
-
     def link_up(self) -> bool:
         return self.clock.now_s() >= self._link_until
 
     def _on_task(self, key: str, order: TaskOrder) -> None:
         if order.robot_id != self.robot_id:
-            self._refuse(key, f"a task order for {order.robot_id!r} on another robot's key")
+            self.refused.add(key, f"a task order for {order.robot_id!r} on another robot's key")
             return
         if order.victim is not None and not 0 <= order.victim < self.brain.constants.victim_count:
-            self._refuse(key, "a task order naming a victim the mission does not have")
+            self.refused.add(key, "a task order naming a victim the mission does not have")
             return
         if self.failed:
             return
@@ -138,7 +152,7 @@ class RobotNode:
 
     def _on_fault(self, key: str, fault: RobotFault) -> None:
         if fault.robot_id != self.robot_id:
-            self._refuse(key, f"a fault for {fault.robot_id!r} on another robot's key")
+            self.refused.add(key, f"a fault for {fault.robot_id!r} on another robot's key")
             return
         now = self.clock.now_s()
         if fault.kind == "fail":
@@ -156,7 +170,7 @@ class RobotNode:
         elif fault.kind == "drain":
             fleet = getattr(self.body, "fleet", None)
             if fleet is None:
-                self._refuse(key, "a drain fault for a body whose battery is not simulated here")
+                self.refused.add(key, "a drain fault for a body whose battery is not simulated here")
                 return
             fraction = min(max(fault.energy_fraction, 0.0), 1.0) if math.isfinite(fault.energy_fraction) else 0.0
             fleet.energy[self.body.index] = min(float(fleet.energy[self.body.index]), fraction)
@@ -176,18 +190,13 @@ class RobotNode:
             self.bus.subscribe(keys.team_awards(team), self._typed(Awards, self._on_awards)),
         ]
 
-    def _refuse(self, key: str, why: str) -> None:
-        count = self.refused[(key, why)] = self.refused.get((key, why), 0) + 1
-        if count == 1:  # once per key and reason; the counts are in the summary at the end
-            log.warning("%s: dropped a message on %s: %s", self.robot_id, key, why)
-
     def _on_report(self, key: str, report: VictimReport) -> None:
         if report.robot_id == self.robot_id:
             return
         n = self.brain.constants.victim_count
         if not (len(report.xy_m) == len(report.needs_supply) == len(report.victim_ids)
                 and all(0 <= v < n for v in report.victim_ids)):
-            self._refuse(key, "a victim report whose ids are out of range or whose lists do not line up")
+            self.refused.add(key, "a victim report whose ids are out of range or whose lists do not line up")
             return
         xy = self.body.xy
         if math.hypot(report.sender_xy_m[0] - xy[0], report.sender_xy_m[1] - xy[1]) > report.com_range_m:
@@ -197,7 +206,7 @@ class RobotNode:
 
     def _on_awards(self, key: str, awards: Awards) -> None:
         if not awards_valid(awards, self.brain.constants.victim_count):
-            self._refuse(key, "awards naming victims the mission does not have")
+            self.refused.add(key, "awards naming victims the mission does not have")
             return
         self.brain.on_awards(awards)
 
@@ -205,7 +214,7 @@ class RobotNode:
         for group in conflicts.groups:
             if self.robot_id in group.members:
                 if not conflict_group_valid(group):
-                    self._refuse(key, "a conflict group whose lists do not line up")
+                    self.refused.add(key, "a conflict group whose lists do not line up")
                     continue
                 self.brain.inbox.conflict = group
 
@@ -213,7 +222,7 @@ class RobotNode:
         me = assignment.member(self.robot_id)
         if me is not None and not (0 <= me.strip_index < me.strip_count and me.team and "/" not in me.team
                                    and "*" not in me.team):
-            self._refuse(key, "a team assignment with a bad strip or team name")
+            self.refused.add(key, "a team assignment with a bad strip or team name")
             return
         team = self.brain.beliefs.team
         self.brain.on_assignment(assignment)
