@@ -129,7 +129,15 @@ class GroupCommands:
                 self.refused.add(key, f"a command for {target!r}, which is no robot, kind or 'all' of this mission")
             return
         for node in named:
-            node.receive_command(key, command)
+            node.receive_command(key, command, flush=False)
+        # Every robot's answer (accepted or rejected) first, then the rest (a pause's "done"), each robot's in its
+        # own order: the answers a sender waits for are then not queued behind the others' "done" in this
+        # process, on the router or at the sender.
+        outboxes = [node.brain.orders.drain() for node in named]
+        for rank in range(max(map(len, outboxes), default=0)):
+            for node, outbox in zip(named, outboxes):
+                if rank < len(outbox):
+                    node.publish_ack(outbox[rank])
 
     def close(self) -> None:
         self._subscription.close()

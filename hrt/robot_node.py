@@ -46,7 +46,7 @@ from hrt.clock import Clock
 from hrt.crew import brain_for, roster_index
 from hrt.kinematics import FAULT
 from hrt.messages import (
-    Awards, Command, Conflicts, MissionEvent, RobotFault, RobotState, TaskOrder, TeamAssignment, TreeSnapshot,
+    Ack, Awards, Command, Conflicts, MissionEvent, RobotFault, RobotState, TaskOrder, TeamAssignment, TreeSnapshot,
     VictimReport,
 )
 from hrt.needs import needs_levels
@@ -229,10 +229,11 @@ class RobotNode:
         if self.brain.beliefs.team != team:
             self._subscribe_team()
 
-    def receive_command(self, key: str, command: Command) -> None:
+    def receive_command(self, key: str, command: Command, flush: bool = True) -> None:
         """A command heard on ``key`` (``robot/<target>/cmd``): handled and acknowledged at once if it is for
         this robot (its id, its kind or ``all``) and travels on its own target's key; unheard while its team
-        radio is down."""
+        radio is down. ``flush=False`` leaves the acks in the brain's outbox for the caller to publish
+        (:class:`hrt.robot_group.GroupCommands` sends every robot's answer before anyone's ``done``)."""
         target = key.split("/")[1]
         if target not in (self.robot_id, self.kind.value, "all"):
             return  # another robot's
@@ -242,11 +243,15 @@ class RobotNode:
         if target != command.target:
             return  # a command travels on its target's key
         self.brain.on_command(command)
-        self.flush_acks()
+        if flush:
+            self.flush_acks()
 
     def flush_acks(self) -> None:
         for ack in self.brain.orders.drain():
-            self.radio.publish(keys.robot_ack(self.robot_id), ack)
+            self.publish_ack(ack)
+
+    def publish_ack(self, ack: Ack) -> None:
+        self.radio.publish(keys.robot_ack(self.robot_id), ack)
 
     def flush_task_status(self) -> None:
         """What the brain said of its task (served, failed), to the person and the arbiter."""

@@ -115,3 +115,13 @@ def test_a_command_for_no_robot_of_the_mission_or_of_the_wrong_type_is_dropped_a
         assert sum(n for (key, why), n in group.refused.items() if key == "robot/c000/cmd") == 1
     command(live, "c002", "still")  # and the groups go on
     assert accepted_by(acks, "still") == ["c002"]
+
+
+def test_a_group_sends_every_robots_answer_before_anyones_done_each_robot_in_its_own_order():
+    live, acks = grouped_mission()
+    command(live, "all", "stop")
+    for group in (["c000", "c001", "o000"], ["c002", "o001"]):
+        statuses = [a.status for _, a in acks if a.command_id == "stop" and a.robot_id in group]
+        assert statuses == ["accepted"] * len(group) + ["done"] * len(group)  # a pause of a UGV or UAV is done at once
+    alone = [a.status for _, a in acks if a.command_id == "stop" and a.robot_id == "o002"]
+    assert alone == ["accepted", "done"]
