@@ -89,6 +89,15 @@ def read_log(path: str | Path) -> LogRead:
     return LogRead(events, bad)
 
 
+def commands_obeyed(events: list[MissionEvent]) -> Counter[str]:
+    """Per robot, the commands it accepted: the ``ack`` events, whose ``count`` is 1 for an accepted command."""
+    obeyed: Counter[str] = Counter()
+    for e in events:
+        if e.event == "ack" and e.count:
+            obeyed[e.robot_id] += e.count
+    return obeyed
+
+
 @dataclass
 class LogSummary:
     events: int

@@ -1,7 +1,9 @@
 """What a live mission did, from what its robots published and its log: the report ``hrt mission`` prints.
 
 :class:`MissionWatch` collects, as a mission runs, every robot's states (its trajectory, distance and energy
-spent), the score, the log's events, the commands each robot accepted (from its acks) and the end.
+spent), the score, the log's events and the end; once the mission is over, the commands each robot accepted come
+from the mission log (:func:`hrt.mission_log.commands_obeyed`: the launcher does not listen to the acks, which
+would put a third receiver on every burst of them while they travel to the operator).
 :func:`report` turns that into one document (written as ``results.json``): rescued, energy per rescued, and per
 robot its distance, energy, rounds, recharges, the victims it delivered and the operator commands it obeyed.
 :func:`write_map` draws the trajectories (PNG).
@@ -14,7 +16,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hrt.messages import Ack, MissionEnd, MissionEvent, RobotState, Score
+from hrt.messages import MissionEnd, MissionEvent, RobotState, Score
 
 
 @dataclass
@@ -32,7 +34,7 @@ class MissionWatch:
     score: Score | None = None
     events: list[MissionEvent] = field(default_factory=list)
     end: MissionEnd | None = None
-    obeyed: Counter = field(default_factory=Counter)  # accepted acks per robot (the acks are not on the log key)
+    obeyed: Counter = field(default_factory=Counter)  # accepted commands per robot, from the mission log at the end
 
     def on_state(self, key: str, state: RobotState) -> None:
         track = self.tracks.setdefault(state.robot_id, Track(kind=state.kind))
@@ -52,10 +54,6 @@ class MissionWatch:
 
     def on_event(self, key: str, event: MissionEvent) -> None:
         self.events.append(event)
-
-    def on_ack(self, key: str, ack: Ack) -> None:
-        if ack.status == "accepted":
-            self.obeyed[ack.robot_id] += 1
 
     def on_end(self, key: str, end: MissionEnd) -> None:
         self.end = end

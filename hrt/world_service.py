@@ -17,8 +17,9 @@ the people near the robot (``people_ids``, ``people_xy_m``), and the rule ``hand
 It also hosts each team's auctioneer (:class:`hrt.negotiation.TaskMarket`), runs the collision monitor over
 the robots' published states (``team/conflicts``), publishes the score on ``world/score`` when it changes, and
 appends every event to the mission log (:mod:`hrt.mission_log`) before it answers the request that caused it;
-each event also goes out on ``log``, except the robots' acks (event ``ack``: who obeyed which command), which are
-on the bus already and go into the file only.
+each event also goes out on ``log``, except the robots' acks (event ``ack``: who answered which command how;
+``count`` 1 for an accepted one, what ``results.json`` counts as obeyed), which are on the bus already and go into
+the file only.
 
 Rules about failures:
 
@@ -333,7 +334,8 @@ class WorldService:
         # would otherwise put a hundred more messages on the router while the acks are on their way to the operator
         self.log_event(MissionEvent(event="ack", stamp_s=self.clock.now_s(), robot_id=ack.robot_id,
                                     detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
-                                           + (f": {ack.reason}" if ack.reason else "")), publish=False)
+                                           + (f": {ack.reason}" if ack.reason else ""),
+                                    count=int(ack.status == "accepted")), publish=False)
 
     def _on_others_event(self, key: str, envelope) -> None:
         """What other nodes say on the log (the launcher's count of refused commands, a robot's word) goes into

@@ -96,14 +96,11 @@ def test_a_command_on_the_bus_is_acknowledged_by_every_robot_it_names():
 
 
 def test_the_world_writes_every_ack_into_its_log_file_without_putting_it_on_the_log_key(tmp_path):
-    from hrt.mission_log import MissionLog, read_log
-    from hrt.mission_report import MissionWatch
+    from hrt.mission_log import MissionLog, commands_obeyed, read_log
 
     live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
     live.service.log = MissionLog(tmp_path / "mission.log", live.clock)
     events = logged(live)
-    watch = MissionWatch()
-    live.bus.subscribe(keys.ALL_ACKS, watch.on_ack)
     live.run(1.0)
     live.bus.publish(keys.robot_cmd("carrier"), Command(command_id="p1", verb="pause", target="carrier", operator="op"))
     live.bus.pump()
@@ -116,7 +113,8 @@ def test_the_world_writes_every_ack_into_its_log_file_without_putting_it_on_the_
         (r, f"p1 pause {status} by op") for r in ("c000", "c001", "c002") for status in ("accepted", "done")]
     assert not any(e.event == "ack" for e in events)
     assert [e.event for e in events] == ["mission_end"]  # the other events still go out on the log key
-    assert dict(watch.obeyed) == {"c000": 1, "c001": 1, "c002": 1}  # what results.json counts as obeyed
+    # what results.json counts as obeyed: the accepted ones, once each
+    assert dict(commands_obeyed(in_file)) == {"c000": 1, "c001": 1, "c002": 1}
 
 
 def test_without_the_world_a_robot_holds_and_says_so():

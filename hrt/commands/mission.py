@@ -106,9 +106,10 @@ def run(args: argparse.Namespace) -> int:
     from hrt.bus import typed
     from hrt.clock import WallClock
     from comms.live_node import MissionClock
-    from hrt.messages import Ack, MissionEnd, MissionEvent, MissionStart, RobotState, Score
+    from hrt.messages import MissionEnd, MissionEvent, MissionStart, RobotState, Score
     from hrt.mission_script import CommandPlayer
     from hrt.errors import UserInputError
+    from hrt.mission_log import commands_obeyed, read_log
     from hrt.mission_report import MissionWatch, report, write_map
     from hrt.scenario import load_scenario
     from hrt.world_port import constants_of
@@ -233,7 +234,6 @@ def run(args: argparse.Namespace) -> int:
             on_start(key, event)
             watch.on_event(key, event)
         bus.subscribe(keys.LOG, typed(MissionEvent, on_event))
-        bus.subscribe(keys.ALL_ACKS, typed(Ack, watch.on_ack))
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
         last_refusal_check = real.now_s()
@@ -285,6 +285,8 @@ def run(args: argparse.Namespace) -> int:
     if args.lockstep:
         return _lockstep_report(args, failed, interrupted)
     constants = constants_of(scenario.world, scenario.world.victims)
+    if log_path.exists():
+        watch.obeyed = commands_obeyed(read_log(log_path).events)
     doc = report(watch, {"mission": args.mission, "scenario": scenario.name, "seed": args.seed, "speed": args.speed,
                          "duration_s": scenario.simulation.duration_s, "interrupted": interrupted,
                          "observers": args.uav_model, "nodes_lost": lost, "secured": credentials is not None,
