@@ -130,7 +130,10 @@ class ZenohBus:
         self.published = 0
         self.delivered = 0
         self._seq = 0
-        self._inbox: queue.Queue[tuple] = queue.Queue(maxsize=inbox_limit)
+        # a SimpleQueue (C, lock-free put) costs a fraction of a Queue per item; the limit is checked by hand (only
+        # Zenoh's threads put, so the inbox may overshoot it by a few items at most)
+        self._inbox: queue.SimpleQueue[tuple] = queue.SimpleQueue()
+        self._inbox_limit = int(inbox_limit)
         self._deferred: deque[tuple] = deque()
         self._overflow = 0
         self._overflow_lock = threading.Lock()
@@ -338,9 +341,9 @@ class ZenohBus:
         self._enqueue((_CALL, function, args))
 
     def _enqueue(self, item: tuple) -> None:
-        try:
-            self._inbox.put_nowait(item)
-        except queue.Full:
+        if self._inbox.qsize() < self._inbox_limit:
+            self._inbox.put(item)
+        else:
             if item[0] == _QUERY:
                 item[2].drop()
             with self._overflow_lock:

@@ -130,6 +130,26 @@ def test_bad_payloads_are_dropped_counted_per_key_and_reason_and_never_raise(pai
     assert b.dropped == expected
 
 
+def test_a_node_that_does_not_pump_keeps_at_most_its_inbox_limit_and_counts_the_rest():
+    with peer_pair() as (first, second):
+        clock = LockstepClock()
+        with ZenohBus(first, "t", codec(), "a", clock) as a, \
+                ZenohBus(second, "t", codec(), "b", clock, inbox_limit=5) as b:
+            seen = []
+            b.subscribe("robot/*/pose", lambda key, payload: seen.append(payload))
+            until_linked(a, b)
+            for k in range(20):
+                a.publish("robot/c1/pose", Pose(float(k), 0.0))
+            # pump(max_items=0) delivers nothing and counts what the full inbox turned away
+            eventually(lambda: b.dropped.get("*", {}).get("inbox full", 0) >= 15, lambda: b.pump(max_items=0))
+            b.pump()
+            assert seen == [Pose(float(k), 0.0) for k in range(5)]  # the first five, in order
+            assert b.dropped == {"*": {"inbox full": 15}}
+            a.publish("robot/c1/pose", Pose(99.0, 0.0))  # room again: it goes on
+            eventually(lambda: len(seen) == 6, lambda: b.pump(timeout_s=0.01))
+            assert seen[-1] == Pose(99.0, 0.0)
+
+
 def test_drops_are_logged_at_most_once_per_second_per_key(caplog):
     log_clock = LockstepClock()
     with peer_pair() as (first, second):
