@@ -26,7 +26,7 @@ import logging
 import queue
 import threading
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import zenoh
@@ -65,20 +65,32 @@ def wire_prefix(mission: str) -> str:
 
 
 @dataclass
+class _WireSubscriber:
+    """The one Zenoh subscriber a bus declares on a key expression, shared by all its subscriptions on it: a
+    message is taken from Zenoh, queued and decoded once however many of the bus's endpoints listen to it (the
+    robots of a group, a launcher and its console)."""
+
+    key_expr: str
+    subscriptions: list["ZenohSubscription"] = field(default_factory=list)
+    subscriber: Any = None
+
+
+@dataclass(eq=False)  # each subscription is itself: two with the same callback are still two
 class ZenohSubscription:
-    """What :meth:`ZenohBus.subscribe` returns; :meth:`close` undeclares the subscriber."""
+    """What :meth:`ZenohBus.subscribe` returns; :meth:`close` ends it (and undeclares the Zenoh subscriber when
+    it was the last one on its key expression)."""
 
     key_expr: str
     callback: Callback
     with_envelope: bool
     expect: tuple[type, ...] | None
-    _subscriber: Any = None
+    _bus: Any = None
     open: bool = True
 
     def close(self) -> None:
         if self.open:
             self.open = False
-            self._subscriber.undeclare()
+            self._bus._unsubscribe(self)
 
 
 @dataclass
@@ -138,7 +150,7 @@ class ZenohBus:
         self._overflow = 0
         self._overflow_lock = threading.Lock()
         self._publishers: dict[str, zenoh.Publisher] = {}
-        self._subscriptions: list[ZenohSubscription] = []
+        self._wires: dict[str, _WireSubscriber] = {}  # key expression -> its one Zenoh subscriber
         self._services: list[ZenohService] = []
         self._tokens = itertools.count()
         self._last_report_s: dict[str, float] = {}
@@ -199,18 +211,31 @@ class ZenohBus:
         """
         self._check_open()
         expected = (expect,) if isinstance(expect, type) else (tuple(expect) if expect is not None else None)
-        subscription = ZenohSubscription(key_expr, callback, with_envelope, expected)
+        subscription = ZenohSubscription(key_expr, callback, with_envelope, expected, self)
+        wire = self._wires.get(key_expr)
+        if wire is None:
+            wire = self._wires[key_expr] = _WireSubscriber(key_expr)
+            put_kind = zenoh.SampleKind.PUT
 
-        def on_sample(sample: zenoh.Sample) -> None:
-            # Zenoh's thread: copy out the key and the bytes, nothing else.
-            put = sample.kind == zenoh.SampleKind.PUT
-            self._enqueue((_SAMPLE, subscription, str(sample.key_expr), sample.payload.to_bytes() if put else None))
+            def on_sample(sample: zenoh.Sample) -> None:
+                # Zenoh's thread: copy out the key and the bytes, nothing else.
+                put = sample.kind == put_kind
+                self._enqueue((_SAMPLE, wire, str(sample.key_expr), sample.payload.to_bytes() if put else None))
 
-        subscription._subscriber = self.session.declare_subscriber(
-            self.prefix + key_expr, zenoh.handlers.Callback(on_sample, indirect=False)
-        )
-        self._subscriptions.append(subscription)
+            wire.subscriber = self.session.declare_subscriber(
+                self.prefix + key_expr, zenoh.handlers.Callback(on_sample, indirect=False)
+            )
+        wire.subscriptions.append(subscription)
         return subscription
+
+    def _unsubscribe(self, subscription: ZenohSubscription) -> None:
+        wire = self._wires.get(subscription.key_expr)
+        if wire is None or subscription not in wire.subscriptions:
+            return
+        wire.subscriptions.remove(subscription)
+        if not wire.subscriptions:
+            del self._wires[subscription.key_expr]
+            wire.subscriber.undeclare()
 
     # --- request / reply --------------------------------------------------------------------------------------
 
@@ -318,8 +343,9 @@ class ZenohBus:
         if self.closed:
             return
         self.closed = True
-        for subscription in self._subscriptions:
-            subscription.close()
+        for wire in list(self._wires.values()):
+            for subscription in list(wire.subscriptions):
+                subscription.close()
         for service in self._services:
             service.close()
         for publisher in self._publishers.values():
@@ -376,9 +402,9 @@ class ZenohBus:
     def _relative(self, wire_key: str) -> str:
         return wire_key[len(self.prefix):] if wire_key.startswith(self.prefix) else wire_key
 
-    def _deliver(self, subscription: ZenohSubscription, wire_key: str, data: bytes | None) -> None:
-        if not subscription.open:
-            return
+    def _deliver(self, wire: _WireSubscriber, wire_key: str, data: bytes | None) -> None:
+        if not wire.subscriptions:
+            return  # closed while the message waited
         key = self._relative(wire_key)
         if data is None:
             self._count(key, NOT_A_PUT, "a delete sample (hrt never deletes)")
@@ -388,12 +414,15 @@ class ZenohBus:
         except EnvelopeError as exc:
             self._count(key, exc.kind, exc.reason)
             return
-        if subscription.expect is not None and not isinstance(envelope.data, subscription.expect):
-            expected = " or ".join(t.__name__ for t in subscription.expect)
-            self._count(key, UNEXPECTED_TYPE, f"{envelope.schema} where {expected} was expected")
-            return
-        self.delivered += 1
-        subscription.callback(key, envelope if subscription.with_envelope else envelope.data)
+        for subscription in list(wire.subscriptions):  # a callback may close or add subscriptions
+            if not subscription.open:
+                continue
+            if subscription.expect is not None and not isinstance(envelope.data, subscription.expect):
+                expected = " or ".join(t.__name__ for t in subscription.expect)
+                self._count(key, UNEXPECTED_TYPE, f"{envelope.schema} where {expected} was expected")
+                continue
+            self.delivered += 1
+            subscription.callback(key, envelope if subscription.with_envelope else envelope.data)
 
     def _answer(self, service: ZenohService, query: zenoh.Query) -> None:
         with query:  # dropping the query tells the asker that no more replies come

@@ -112,6 +112,27 @@ BAD_PAYLOADS = [
 ]
 
 
+def test_subscriptions_on_one_key_share_one_zenoh_subscriber_each_getting_every_message(pair):
+    a, b, _ = pair
+    first, second, other = [], [], []
+    s1 = b.subscribe("robot/*/pose", lambda key, payload: first.append(payload))
+    s2 = b.subscribe("robot/*/pose", lambda key, payload: second.append(payload))
+    b.subscribe("robot/*/pose", lambda key, payload: other.append(payload), expect=Where)
+    until_linked(a, b)
+    a.publish("robot/c1/pose", Pose(1.0, 2.0))
+    a.session.put("hrt/t/robot/c1/pose", b"{not json")
+    eventually(lambda: "malformed JSON" in b.dropped.get("robot/c1/pose", {}), lambda: b.pump(timeout_s=0.01))
+    assert first == second == [Pose(1.0, 2.0)]
+    assert other == []  # each subscription keeps its own expectation...
+    assert b.dropped["robot/c1/pose"] == {"unexpected type": 1, "malformed JSON": 1}  # ...a bad payload counts once
+    s1.close()
+    a.publish("robot/c1/pose", Pose(3.0, 4.0))
+    eventually(lambda: len(second) == 2, lambda: b.pump(timeout_s=0.01))
+    assert first == [Pose(1.0, 2.0)]  # the closed one hears nothing more, the other goes on
+    s2.close()
+    s2.close()  # closing twice is harmless
+
+
 def test_bad_payloads_are_dropped_counted_per_key_and_reason_and_never_raise(pair):
     a, b, _ = pair
     seen = []
