@@ -32,7 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from comms.live_node import codec  # noqa: E402
+from comms.live_node import codec, settle_heap  # noqa: E402
 from comms.zenoh_bus import ZenohBus  # noqa: E402
 from comms.zenoh_config import client_config  # noqa: E402
 from hrt import keys  # noqa: E402
@@ -156,6 +156,7 @@ class LiveMission:
                 start = start if isinstance(start, MissionStart) else None
             self.clock = WallClock(start.speed, start.epoch_unix_s)
             self.bus.pump(timeout_s=2.0)
+            settle_heap()  # as the console does once it is up
         except BaseException:
             self.__exit__()
             raise

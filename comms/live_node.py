@@ -10,6 +10,7 @@ clock is a :class:`MissionClock` that reads 0 until the world service says when 
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import os
 import signal
@@ -78,6 +79,18 @@ def report_drops(bus: ZenohBus, node_id: str) -> None:
     for key, reasons in sorted(bus.dropped.items()):
         counts = ", ".join(f"{reason} x{n}" for reason, n in sorted(reasons.items()))
         log.warning("%s: dropped on %s%s: %s", node_id, bus.prefix, key, counts)
+
+
+def settle_heap() -> None:
+    """Once a node is set up: collect what start-up left, and freeze the rest out of the collector's sight.
+
+    A node's long-lived objects (its scenario, trees, codec, Zenoh handles: hundreds of thousands of them) would
+    otherwise be traversed by every full collection, which then held a robot or the world service for 15-50 ms
+    now and then -- long enough to make a command's acknowledgements late (bench/bench_mission.py ``acks``).
+    Frozen objects are never freed, which is what they would be anyway.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 PARENT_ENV = "HRT_LAUNCHER_PID"

@@ -47,6 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from comms.zenoh_auth import apply_settings, client_auth_settings, default_credentials_path, load_credentials
+    from comms.live_node import settle_heap
     from comms.zenoh_bus import ZenohBus
     from comms.zenoh_config import config_from_args
     from hrt.clock import WallClock
@@ -83,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     except UserInputError as exc:
         print(f"hrt console: {exc} (orders are not sent until it answers)", flush=True)
         bus = None
+    settle_heap()
     try:
         return run_console(bus, None, args.operator, script=args.script, ack_timeout_s=args.ack_timeout,
                            link_up=session_reaches_others, connect=connect, where=where)

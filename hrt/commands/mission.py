@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     import msgspec
 
     from comms.launcher import DroneSpec, MissionLauncher, check_port_free, check_udp_ports_free
-    from comms.live_node import codec
+    from comms.live_node import codec, settle_heap
     from comms.zenoh_bus import ZenohBus
     from hrt import keys
     from hrt.bus import typed
@@ -236,6 +236,7 @@ def run(args: argparse.Namespace) -> int:
         bus.subscribe(keys.LOG, typed(MissionEvent, on_event))
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
+        settle_heap()
         last_refusal_check = real.now_s()
         if isinstance(live, _Console):
             failed = live.run(bus, launcher, watch, constants_of(scenario.world, scenario.world.victims),

@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from comms.live_node import MissionClock, StopFlag, open_node
+    from comms.live_node import MissionClock, StopFlag, open_node, settle_heap
     from hrt import keys
     from hrt.clock import WallClock
     from hrt.commands.world import zenoh_defaults
@@ -212,6 +212,7 @@ def run(args: argparse.Namespace) -> int:
         group = RobotGroup(nodes, bus, clock, sim.decision_dt_s, sim.physics_dt_s,
                            phases_s=[decision_phase_s(node.index, scenario.team_size, sim.decision_dt_s)
                                      for node in nodes])
+        settle_heap()
         try:
             group.run(until_s=float("inf"), should_stop=lambda: stop() or bool(ended))
         finally:

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     import msgspec
 
-    from comms.live_node import MissionClock, StopFlag, open_node
+    from comms.live_node import MissionClock, StopFlag, open_node, settle_heap
     from hrt import keys
     from hrt.clock import WallClock
     from hrt.errors import UserInputError
@@ -135,6 +135,7 @@ def run(args: argparse.Namespace) -> int:
         duration = scenario.simulation.duration_s
         period_real_s = scenario.simulation.decision_dt_s / args.speed / 4
         republish_s = -1.0
+        settle_heap()
         while not stop() and clock.now_s() < duration:
             service.step()
             if clock.now_s() - republish_s >= 1.0:  # late joiners learn when time began and who is in which team
