@@ -142,8 +142,8 @@ class ZenohBus:
         self.published = 0
         self.delivered = 0
         self._seq = 0
-        # a SimpleQueue (C, lock-free put) costs a fraction of a Queue per item; the limit is checked by hand (only
-        # Zenoh's threads put, so the inbox may overshoot it by a few items at most)
+        # a SimpleQueue (in C, no Condition to notify) costs a fraction of a Queue per item; the limit is checked
+        # by hand, without a lock, so the callbacks of Zenoh's threads may overshoot it by a few items at most
         self._inbox: queue.SimpleQueue[tuple] = queue.SimpleQueue()
         self._inbox_limit = int(inbox_limit)
         self._deferred: deque[tuple] = deque()
