@@ -54,7 +54,7 @@ class LiveInProcess:
 
     def run(self, seconds: float) -> None:
         sim = self.scenario.simulation
-        decide_every = int(round(sim.decision_dt_s / sim.physics_dt_s))
+        decide_every = sim.steps_per_decision
         for step in range(int(round(seconds / sim.physics_dt_s))):
             if step % decide_every == 0:
                 self.service.step()

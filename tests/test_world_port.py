@@ -32,7 +32,7 @@ class StrictPort:
 
 def run(trial: Trial, seconds: float) -> None:
     sim = trial.scenario.simulation
-    decide_every = int(round(sim.decision_dt_s / sim.physics_dt_s))
+    decide_every = sim.steps_per_decision
     for step in range(int(round(seconds / sim.physics_dt_s))):
         if step % decide_every == 0:
             trial.decide()
