@@ -125,3 +125,17 @@ def test_a_group_sends_every_robots_answer_before_anyones_done_each_robot_in_its
         assert statuses == ["accepted"] * len(group) + ["done"] * len(group)  # a pause of a UGV or UAV is done at once
     alone = [a.status for _, a in acks if a.command_id == "stop" and a.robot_id == "o002"]
     assert alone == ["accepted", "done"]
+
+
+def test_a_big_mission_gets_one_robot_process_per_core_a_small_one_a_process_per_robot_unless_asked():
+    from hrt.commands.mission import GROUP_ABOVE, GROUP_PROCESSES, robots_per_process
+
+    assert GROUP_PROCESSES >= 2
+    assert all(robots_per_process(n, None) == 1 for n in range(1, GROUP_ABOVE + 1))
+    for n in (GROUP_ABOVE + 1, 50, 51, 1000):
+        per = robots_per_process(n, None)
+        processes = -(-n // per)
+        assert processes <= GROUP_PROCESSES and per * GROUP_PROCESSES >= n  # at most one a core, nobody left out
+        if per > 1:  # and no more robots a process than that: one fewer would need more processes than cores
+            assert -(-n // (per - 1)) > GROUP_PROCESSES
+    assert robots_per_process(50, 3) == 3  # what the user asked

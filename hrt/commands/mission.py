@@ -23,6 +23,7 @@ sent from this process's operator session when mission time reaches them (it lea
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 HELP = "run a live mission: world service, drones and robots as processes over Zenoh, with a report at the end"
@@ -66,14 +67,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"{DRONE_VEHICLE_PORT}+k), so that missions with drones can run side by side")
     parser.add_argument("--robots-per-process", type=_per_process, default=None, metavar="N",
                         help="kinematic robots share processes, N to a process (default: 1 up to "
-                             f"{GROUP_ABOVE} robots, else enough for about {GROUP_PROCESSES} processes); "
+                             f"{GROUP_ABOVE} robots, else one process per core: {GROUP_PROCESSES}); "
                              "kill -9 of one ends all its robots")
     parser.add_argument("--uav-model", choices=("jsbsim", "point-mass", "kinematic"), default="jsbsim",
                         help="observers as JSBSim F450s or point masses behind MAVLink, or on the kinematic model")
 
 
 GROUP_ABOVE = 12  # robots: up to this many, one process each
-GROUP_PROCESSES = 8  # above it: about this many robot processes (bench/bench_mission.py acks measured why)
+# above it: one robot process per core (bench/bench_mission.py acks, 50 robots on 2 cores: 2 processes of 25
+# answered a command sooner than 8 of 7, p99 14-19 ms against 18-24 ms in five runs each)
+GROUP_PROCESSES = max(2, os.cpu_count() or 2)
 
 
 def _per_process(text: str) -> int:
@@ -88,7 +91,7 @@ def _per_process(text: str) -> int:
 
 def robots_per_process(robot_count: int, asked: int | None) -> int:
     """How many kinematic robots share a process: ``asked``, or 1 up to GROUP_ABOVE robots, else enough for
-    about GROUP_PROCESSES processes."""
+    GROUP_PROCESSES processes (one per core)."""
     if asked is not None:
         return asked
     return 1 if robot_count <= GROUP_ABOVE else -(-robot_count // GROUP_PROCESSES)
