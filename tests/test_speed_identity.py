@@ -390,6 +390,18 @@ def test_reports_shared_in_one_process_decide_as_reports_that_cross_the_wire(nam
 # -- the collision monitor on a few pairs, against its array code -------------------------------------------
 
 
+def random_movers(rng, n: int, side_m: float, standing: float):
+    """``n`` robots on a square of ``side_m``: positions, unit headings (a share ``standing`` of them zero),
+    speeds and energies (with ties, which the monitor breaks by id), for the collision monitor's tests."""
+    xy = rng.uniform(0.0, side_m, (n, 2))
+    angle = rng.uniform(-np.pi, np.pi, n)
+    heading = np.column_stack([np.cos(angle), np.sin(angle)])
+    heading[rng.random(n) < standing] = 0.0
+    speed = rng.choice([0.0, 1.0, 2.0, 5.0], n)
+    energy = rng.choice([0.4, 0.6, 0.6, 0.9], n)
+    return xy, heading, speed, energy
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_the_monitor_on_few_pairs_finds_the_groups_its_array_code_finds(seed, monkeypatch):
     from hrt import negotiation
@@ -400,12 +412,7 @@ def test_the_monitor_on_few_pairs_finds_the_groups_its_array_code_finds(seed, mo
     found = 0
     for _ in range(300):
         n = int(rng.integers(2, 9))
-        xy = rng.uniform(0.0, 12.0, (n, 2))
-        angle = rng.uniform(-np.pi, np.pi, n)
-        heading = np.column_stack([np.cos(angle), np.sin(angle)])
-        heading[rng.random(n) < 0.15] = 0.0  # some stand
-        speed = rng.choice([0.0, 1.0, 2.0, 5.0], n)
-        energy = rng.choice([0.4, 0.6, 0.6, 0.9], n)  # ties, broken by id
+        xy, heading, speed, energy = random_movers(rng, n, side_m=12.0, standing=0.15)
         ids = [f"r{k}" for k in range(n)]
         few = monitor.detect(ids, xy, heading, speed, energy)
         monkeypatch.setattr(negotiation, "FEW_PAIRS", 0)
@@ -579,12 +586,7 @@ def test_the_monitor_on_many_pairs_finds_the_groups_its_python_code_finds(robots
     side = 4.0 * np.sqrt(robots)  # a crowd: each robot has a few within reach
     grouped = 0
     for _ in range(6):
-        xy = rng.uniform(0.0, side, (robots, 2))
-        angle = rng.uniform(-np.pi, np.pi, robots)
-        heading = np.column_stack([np.cos(angle), np.sin(angle)])
-        heading[rng.random(robots) < 0.1] = 0.0  # some stand
-        speed = rng.choice([0.0, 1.0, 2.0, 5.0], robots)
-        energy = rng.choice([0.4, 0.6, 0.6, 0.9], robots)  # ties, broken by id
+        xy, heading, speed, energy = random_movers(rng, robots, side_m=side, standing=0.1)
         ids = [f"r{k:04d}" for k in range(robots)]
         fast = monitor.detect(ids, xy, heading, speed, energy)
         monkeypatch.setattr(negotiation, "FEW_PAIRS", 10**9)  # every pair on Python floats, union-find
