@@ -330,6 +330,11 @@ class WorldService:
                 self.team.on_state(state)
 
     def _on_ack(self, key: str, ack: Ack) -> None:
+        if ack.robot_id not in self.robot_ids or key != keys.robot_ack(ack.robot_id):
+            # as for states: an ack counts only from its robot's own key, or one node could answer (and be
+            # counted in results.json as obeying) for another
+            self.count_dropped(key, f"an ack for {ack.robot_id!r}, which is not the robot of this key")
+            return
         # into the file only: the ack itself is on the bus already (robot/<id>/ack), and a command to fifty robots
         # would otherwise put a hundred more messages on the router while the acks are on their way to the operator
         self.log_event(MissionEvent(event="ack", stamp_s=self.clock.now_s(), robot_id=ack.robot_id,

@@ -117,6 +117,26 @@ def test_the_world_writes_every_ack_into_its_log_file_without_putting_it_on_the_
     assert dict(commands_obeyed(in_file)) == {"c000": 1, "c001": 1, "c002": 1}
 
 
+def test_the_world_logs_an_ack_only_from_its_robots_own_key(tmp_path):
+    from hrt.messages import Ack
+    from hrt.mission_log import MissionLog, commands_obeyed, read_log
+
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    live.service.log = MissionLog(tmp_path / "mission.log", live.clock)
+    forged = Ack(command_id="x1", robot_id="c001", verb="pause", status="accepted", operator="op")
+    live.bus.publish(keys.robot_ack("c000"), forged)  # c000's key, c001's name
+    live.bus.publish(keys.robot_ack("z999"), Ack(command_id="x2", robot_id="z999", verb="pause", status="accepted"))
+    live.bus.publish(keys.robot_ack("c001"), forged)  # the real one
+    live.bus.pump()
+    live.service.end("test")
+    live.bus.pump()
+    live.service.close()
+    in_file = [e for e in read_log(tmp_path / "mission.log").events if e.event == "ack"]
+    assert [(e.robot_id, e.detail) for e in in_file] == [("c001", "x1 pause accepted by op")]
+    assert dict(commands_obeyed(in_file)) == {"c001": 1}
+    assert sorted(key for key, _why in live.service.dropped) == ["robot/c000/ack", "robot/z999/ack"]
+
+
 def test_without_the_world_a_robot_holds_and_says_so():
     live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
     events = logged(live)
