@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from hrt.clock import LockstepClock
@@ -131,6 +133,8 @@ def test_a_big_mission_gets_one_robot_process_per_core_a_small_one_a_process_per
     from hrt.commands.mission import GROUP_ABOVE, GROUP_PROCESSES, robots_per_process
 
     assert GROUP_PROCESSES >= 2
+    if hasattr(os, "sched_getaffinity"):  # the cores this process may use (a container's, a taskset's), not the machine's
+        assert GROUP_PROCESSES == max(2, len(os.sched_getaffinity(0)))
     assert all(robots_per_process(n, None) == 1 for n in range(1, GROUP_ABOVE + 1))
     for n in (GROUP_ABOVE + 1, 50, 51, 1000):
         per = robots_per_process(n, None)

@@ -23,8 +23,9 @@ sent from this process's operator session when mission time reaches them (it lea
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
+
+from hrt.executors import default_workers
 
 HELP = "run a live mission: world service, drones and robots as processes over Zenoh, with a report at the end"
 
@@ -76,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 GROUP_ABOVE = 12  # robots: up to this many, one process each
 # above it: one robot process per core (bench/bench_mission.py acks, 50 robots on 2 cores: 2 processes of 25
 # answered a command sooner than 8 of 7, p99 14-19 ms against 18-24 ms in five runs each)
-GROUP_PROCESSES = max(2, os.cpu_count() or 2)
+GROUP_PROCESSES = max(2, default_workers())  # the cores this process may run on, not the machine's
 
 
 def _per_process(text: str) -> int:
