@@ -213,22 +213,10 @@ def serve_rules(bus: Bus, world: WorldPort, assignment: TeamAssignment) -> list:
     to the runner's world, in the order the nodes ask, which is the runner's order)."""
     from hrt.bus import typed
     from hrt.messages import ConstantsRequest, RuleReply, RuleRequest
+    from hrt.world_port import apply_rule
 
     def rule(key: str, r: RuleRequest) -> RuleReply:
-        xy = np.array([r.x_m, r.y_m])
-        n = world.constants.victim_count
-        if r.rule in ("pick_up", "supply") and (len(r.victims) != 1 or not 0 <= r.victims[0] < n):
-            return RuleReply(False, f"{r.rule} needs one victim id in 0..{n - 1}")
-        if r.rule == "pick_up":
-            result = world.pick_up(r.robot_id, xy, r.victims[0], r.load, r.capacity)
-        elif r.rule == "supply":
-            result = world.supply(r.robot_id, xy, r.victims[0], r.resources_left)
-        elif r.rule == "drop_off":
-            result = world.drop_off(r.robot_id, xy, [v for v in r.victims if 0 <= v < n])
-        elif r.rule == "restock":
-            result = world.restock(r.robot_id, xy)
-        else:
-            result = world.may_recharge(r.robot_id, xy)
+        result = apply_rule(world, r)
         return RuleReply(result.ok, result.reason, result.count)
 
     return [bus.serve(keys.WORLD_CONSTANTS, typed(ConstantsRequest, lambda key, r: world.constants)),

@@ -18,7 +18,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from hrt.messages import MissionConstants, Sighting
+from hrt.messages import MissionConstants, RuleRequest, Sighting
 from hrt.world import RuleResult, World, WorldSpec
 
 
@@ -39,6 +39,31 @@ class WorldPort(Protocol):
     def restock(self, robot_id: str, xy: np.ndarray) -> RuleResult: ...
 
     def may_recharge(self, robot_id: str, xy: np.ndarray) -> RuleResult: ...
+
+
+def apply_rule(world: WorldPort, r: RuleRequest) -> RuleResult:
+    """A robot's request on ``world/rule`` applied to ``world``: the one reading of a rule request, for every
+    server of that key (the world service, the lockstep bus). Pick up and supply name one victim id of the
+    mission; a drop-off ignores ids the mission does not have; a hand-over needs a world with people (one with a
+    ``hand_over(robot_id, xy, human_id, units)`` method)."""
+    xy = np.array([r.x_m, r.y_m])
+    n = world.constants.victim_count
+    if r.rule in ("pick_up", "supply") and (len(r.victims) != 1 or not 0 <= r.victims[0] < n):
+        return RuleResult(False, f"{r.rule} needs one victim id in 0..{n - 1}")
+    if r.rule == "pick_up":
+        return world.pick_up(r.robot_id, xy, r.victims[0], r.load, r.capacity)
+    if r.rule == "supply":
+        return world.supply(r.robot_id, xy, r.victims[0], r.resources_left)
+    if r.rule == "drop_off":
+        return world.drop_off(r.robot_id, xy, [v for v in r.victims if 0 <= v < n])
+    if r.rule == "restock":
+        return world.restock(r.robot_id, xy)
+    if r.rule == "recharge":
+        return world.may_recharge(r.robot_id, xy)
+    hand_over = getattr(world, "hand_over", None)
+    if hand_over is None:
+        return RuleResult(False, "no person in this mission")
+    return hand_over(r.robot_id, xy, r.human_id, r.units)
 
 
 def constants_of(spec: WorldSpec, victim_count: int) -> MissionConstants:

@@ -56,7 +56,7 @@ from hrt.mission_log import MissionLog
 from hrt.negotiation import CollisionMonitor, TaskMarket
 from hrt.scenario import Scenario
 from hrt.world import RuleResult, VictimStatus, World
-from hrt.world_port import constants_of, sighting_of
+from hrt.world_port import apply_rule, constants_of, sighting_of
 
 
 _log = logging.getLogger("hrt.world")
@@ -101,6 +101,7 @@ class WorldService:
         self.monitor = CollisionMonitor(bus, sim.conflict_distance_m, horizon_s=2 * sim.decision_dt_s)
         self.carried_by: dict[int, str] = {}
         self.rescued_by: dict[str, int] = {}
+        self._rules = _ServiceRules(self)
         self.start: MissionStart | None = None
         self.ended: MissionEnd | None = None
         self._next_decide_s = 0.0
@@ -270,55 +271,7 @@ class WorldService:
             return RuleReply(False, "position is not finite")
         if self.team is not None and r.robot_id in self.team.failed:
             return RuleReply(False, f"{r.robot_id} has failed")
-        if r.rule == "hand_over":
-            if self.team is None:
-                return RuleReply(False, "no person in this mission")
-            if not 1 <= r.units <= 1000:
-                return RuleReply(False, f"hand_over needs 1..1000 units, got {r.units}")
-            ok, reason = self.team.hand_over(r.x_m, r.y_m, r.human_id, r.units)
-            if ok:
-                self._event("hand_over", robot_id=r.robot_id, detail=f"{r.units} unit(s) to {r.human_id}", count=r.units)
-            return RuleReply(ok, reason)
-        xy = np.array([r.x_m, r.y_m])
-        w = self.world
-        n = len(w.status)
-        if r.rule in ("pick_up", "supply") and (len(r.victims) != 1 or not 0 <= r.victims[0] < n):
-            return RuleReply(False, f"{r.rule} needs one victim id in 0..{n - 1}")
-        if r.rule == "pick_up":
-            v = r.victims[0]
-            result = w.pick_up(xy, v, r.load, r.capacity)
-            if result.ok:
-                self.carried_by[v] = r.robot_id
-                self._event("pick_up", robot_id=r.robot_id, victims=(v,))
-        elif r.rule == "supply":
-            v = r.victims[0]
-            result = w.supply(xy, v, r.resources_left)
-            if result.ok:
-                self._event("supply", robot_id=r.robot_id, victims=(v,))
-        elif r.rule == "drop_off":
-            # only victims the world has on board this robot count: one already delivered, or put down when
-            # the world thought the robot gone, is not rescued twice
-            mine = [v for v in r.victims if self.carried_by.get(v) == r.robot_id]
-            if not r.victims:
-                result = RuleResult(False, "nothing to drop off")
-            elif not w.in_place(w.spec.shelter, xy):
-                result = RuleResult(False, "not at the shelter")
-            else:
-                result = w.drop_off(xy, mine) if mine else RuleResult(True, count=0)
-            if result.ok:
-                for v in mine:
-                    self.carried_by.pop(v, None)
-                if result.count:
-                    self.rescued_by[r.robot_id] = self.rescued_by.get(r.robot_id, 0) + result.count
-                self._event("drop_off", robot_id=r.robot_id, victims=tuple(mine), count=result.count)
-        elif r.rule == "restock":
-            result = w.restock(xy)
-            if result.ok:
-                self._event("restock", robot_id=r.robot_id)
-        else:  # recharge
-            result = w.may_recharge(xy)
-            if result.ok:
-                self._event("recharge", robot_id=r.robot_id)
+        result = apply_rule(self._rules, r)
         return RuleReply(result.ok, result.reason, result.count)
 
     # -- what the robots publish ----------------------------------------------------------------------------
@@ -406,3 +359,67 @@ class WorldService:
                 self.start = start
         self._event("resumed", detail=f"{len(events)} events")
 
+
+class _ServiceRules:
+    """The rules as the world service applies them (a :class:`hrt.world_port.WorldPort` for
+    :func:`hrt.world_port.apply_rule`): on its world, with its bookkeeping (who carries which victim, who
+    rescued how many) and each applied rule's event in the mission log."""
+
+    def __init__(self, service: WorldService) -> None:
+        self.service = service
+        self.world = service.world
+        self.constants = service.constants
+
+    def pick_up(self, robot_id: str, xy: np.ndarray, victim: int, load: int, capacity: int) -> RuleResult:
+        result = self.world.pick_up(xy, victim, load, capacity)
+        if result.ok:
+            self.service.carried_by[victim] = robot_id
+            self.service._event("pick_up", robot_id=robot_id, victims=(victim,))
+        return result
+
+    def supply(self, robot_id: str, xy: np.ndarray, victim: int, resources_left: int) -> RuleResult:
+        result = self.world.supply(xy, victim, resources_left)
+        if result.ok:
+            self.service._event("supply", robot_id=robot_id, victims=(victim,))
+        return result
+
+    def drop_off(self, robot_id: str, xy: np.ndarray, victims: list[int]) -> RuleResult:
+        # only victims the world has on board this robot count: one already delivered, or put down when the
+        # world thought the robot gone, is not rescued twice
+        service, w = self.service, self.world
+        mine = [v for v in victims if service.carried_by.get(v) == robot_id]
+        if not victims:
+            return RuleResult(False, "nothing to drop off")
+        if not w.in_place(w.spec.shelter, xy):
+            return RuleResult(False, "not at the shelter")
+        result = w.drop_off(xy, mine) if mine else RuleResult(True, count=0)
+        if result.ok:
+            for v in mine:
+                service.carried_by.pop(v, None)
+            if result.count:
+                service.rescued_by[robot_id] = service.rescued_by.get(robot_id, 0) + result.count
+            service._event("drop_off", robot_id=robot_id, victims=tuple(mine), count=result.count)
+        return result
+
+    def restock(self, robot_id: str, xy: np.ndarray) -> RuleResult:
+        result = self.world.restock(xy)
+        if result.ok:
+            self.service._event("restock", robot_id=robot_id)
+        return result
+
+    def may_recharge(self, robot_id: str, xy: np.ndarray) -> RuleResult:
+        result = self.world.may_recharge(xy)
+        if result.ok:
+            self.service._event("recharge", robot_id=robot_id)
+        return result
+
+    def hand_over(self, robot_id: str, xy: np.ndarray, human_id: str, units: int) -> RuleResult:
+        team = self.service.team
+        if team is None:
+            return RuleResult(False, "no person in this mission")
+        if not 1 <= units <= 1000:
+            return RuleResult(False, f"hand_over needs 1..1000 units, got {units}")
+        ok, reason = team.hand_over(float(xy[0]), float(xy[1]), human_id, units)
+        if ok:
+            self.service._event("hand_over", robot_id=robot_id, detail=f"{units} unit(s) to {human_id}", count=units)
+        return RuleResult(ok, reason)

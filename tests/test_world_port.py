@@ -10,7 +10,7 @@ from hrt import keys
 from hrt.messages import MESSAGE_TYPES, Sighting
 from hrt.runner import Trial
 from hrt.scenario import load_scenario
-from hrt.world import World
+from hrt.world import VictimStatus, World
 from hrt.world_port import InProcessWorld, WorldPort
 
 PORT_MEMBERS = ("constants", "sense", "pick_up", "supply", "drop_off", "restock", "may_recharge")
@@ -101,6 +101,28 @@ def test_the_in_process_port_senses_like_the_world():
     assert port.restock("s000", np.array([0.0, 0.0])).ok
     assert not port.restock("s000", np.array([30.0, 30.0])).ok
     assert port.restock("s000", np.array([30.0, 30.0])).reason == "not at the shelter"
+
+
+def test_a_rule_request_is_read_the_same_by_every_server_of_world_rule():
+    from hrt.messages import RuleRequest
+    from hrt.world_port import apply_rule
+
+    sc = load_scenario("default")
+    world = World.generate(sc.world, np.random.default_rng(5))
+    port = InProcessWorld(world)
+    n = port.constants.victim_count
+    x, y = (float(c) for c in world.victims_xy[0])
+    ask = lambda rule, **kw: apply_rule(port, RuleRequest(robot_id="c000", rule=rule, x_m=x, y_m=y, **kw))  # noqa: E731
+    for bad in ((), (0, 1), (n,), (-1,)):
+        refused = ask("pick_up", victims=bad, load=0, capacity=3)
+        assert (refused.ok, refused.reason) == (False, f"pick_up needs one victim id in 0..{n - 1}")
+    assert world.status[0] == VictimStatus.WAITING  # nothing changed
+    assert ask("pick_up", victims=(0,), load=0, capacity=3).ok
+    assert world.status[0] == VictimStatus.CARRIED
+    # a world without people has no hand-over: refused, not taken for another rule (a recharge)
+    handed = ask("hand_over", human_id="medic1", units=2)
+    assert (handed.ok, handed.reason) == (False, "no person in this mission")
+    assert not ask("recharge").ok  # a victim is not at the charger
 
 
 def test_every_message_type_crosses_json_and_back():
