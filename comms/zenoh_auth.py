@@ -7,9 +7,11 @@ Zenoh does the enforcing (STACK.md measured both on the embedded Python router):
   (``zenoh.open`` fails with "Unable to connect").
 * **access control** (``access_control``, ``default_permission: "deny"``): every authenticated user may declare
   subscribers, queryables and liveliness tokens, query and reply, and receive anything under ``hrt/**``; only
-  users of role ``operator`` may *put* on ``hrt/*/robot/*/cmd``. Robots and the world may put only on the keys
-  they publish (:data:`ROBOT_PUT_KEYS`, :data:`WORLD_PUT_KEYS`): a robot's login cannot order tasks, script
-  faults, form teams or speak for the world. A denied put is dropped by the router: no robot ever sees it.
+  users of role ``operator`` may *put* on ``hrt/*/robot/*/cmd``. Every role may put only on the keys it
+  publishes (:data:`OPERATOR_PUT_KEYS`, :data:`ROBOT_PUT_KEYS`, :data:`WORLD_PUT_KEYS`; a router, linking to
+  another, anything): a robot's login cannot command; neither a robot's nor an operator's can order tasks,
+  script faults, form teams or speak for the world (end the mission, say the score). A denied put is dropped by
+  the router: no node ever sees it.
 
 The mission's credentials live in one JSON file, mode 0600 (:func:`create_credentials`, :func:`load_credentials`,
 :func:`add_operator`), beside the router's dictionary file (also 0600)::
@@ -63,6 +65,9 @@ ROBOT_PUT_KEYS: tuple[str, ...] = (
     "robot/*/state", "robot/*/tree", "robot/*/ack", "team/*/victims/*", "team/*/bid", "team/*/release",
     "human/*/reply", "log",
 )
+# what operators put (the console, the launcher's operator session, a tool logged in as one): commands, requests on
+# a person's behalf, and the log (the launcher's count of the router's refusals)
+OPERATOR_PUT_KEYS: tuple[str, ...] = ("robot/*/cmd", "human/*/request", "log")
 # what the world service puts: task orders, scripted faults, every team key (awards, assignment, conflicts, the
 # arbiter's records), the world's own keys, the people's states and replies, and the log
 WORLD_PUT_KEYS: tuple[str, ...] = (
@@ -209,6 +214,8 @@ def access_control(credentials: MissionCredentials) -> dict[str, Any]:
                 for role in ROLES if credentials.of_role(role)]
     rules = [
         {"id": "operators put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
+         "key_exprs": _prefixed(OPERATOR_PUT_KEYS)},
+        {"id": "routers put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
          "key_exprs": ["hrt/**"]},
         {"id": "robots put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
          "key_exprs": _prefixed(ROBOT_PUT_KEYS)},
@@ -221,7 +228,7 @@ def access_control(credentials: MissionCredentials) -> dict[str, Any]:
     ]
     policies = []
     for subject in subjects:
-        put_rule = {"operator": "operators put", "router": "operators put", "robot": "robots put",
+        put_rule = {"operator": "operators put", "router": "routers put", "robot": "robots put",
                     "world": "world puts"}[subject["id"]]
         policies.append({"id": f"{subject['id']}s", "subjects": [subject["id"]],
                          "rules": [put_rule, "receive", "declare and query"]})

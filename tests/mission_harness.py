@@ -9,6 +9,8 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,6 +35,19 @@ def start(argv: list[str], log: Path) -> subprocess.Popen:
     out = open(log, "wb")
     return subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env(),
                             cwd=ROOT, start_new_session=True)
+
+
+@contextmanager
+def launched(argv: list[str], log: Path, mission: str) -> Iterator[subprocess.Popen]:
+    """``argv`` (an ``hrt mission`` of ``mission``) started; however the block ends, the launcher and every
+    process of the mission are gone after it."""
+    launcher = start(argv, log)
+    try:
+        yield launcher
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        kill_all(mission)
 
 
 def processes_of(mission: str) -> list[int]:

@@ -9,8 +9,8 @@ import sys
 import time
 
 import pytest
-from mission_harness import (ROOT, free_port, hrt, kill_all, pid_of, processes_of, read_json, start, wait_for,
-                             wait_for_start)
+from mission_harness import (ROOT, free_port, hrt, kill_all, launched, pid_of, processes_of, read_json, start,
+                             wait_for, wait_for_start)
 from test_live_parts import check_log_against_score
 
 from hrt.mission_log import read_log
@@ -67,9 +67,8 @@ def test_a_whole_mission_rescues_and_its_log_agrees_with_the_score(tmp_path):
 def test_outside_tools_watch_and_command_a_live_mission_and_ctrl_c_ends_it_cleanly(tmp_path):
     mission = f"tools{os.getpid()}"
     port = free_port()
-    launcher = start(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out")
     connect = ["--connect", f"tcp/127.0.0.1:{port}", "--mission", mission, "--credentials", str(credentials(mission))]
-    try:
+    with launched(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out", mission) as launcher:
         wait_for_start(tmp_path)
         watch = subprocess.run([sys.executable, "examples/watch.py", *connect, "--seconds", "3"], capture_output=True,
                                text=True, timeout=60, cwd=ROOT)
@@ -85,10 +84,6 @@ def test_outside_tools_watch_and_command_a_live_mission_and_ctrl_c_ends_it_clean
         assert "c000: rejected: not estopped: nothing to release" in rejected.stdout
         launcher.send_signal(signal.SIGINT)
         assert launcher.wait(timeout=60) == 130
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        kill_all(mission)
     results = read_json(tmp_path / "results.json")
     assert results["interrupted"] is True and results["end"] == "interrupted"
     assert results["robots"]["c000"]["commands_obeyed"] == 1
@@ -99,16 +94,11 @@ def test_outside_tools_watch_and_command_a_live_mission_and_ctrl_c_ends_it_clean
 
 def test_a_robot_killed_mid_mission_is_seen_gone_and_nothing_counts_twice(tmp_path):
     mission = f"kill{os.getpid()}"
-    launcher = start(mission_argv(mission, free_port(), tmp_path, 160.0), tmp_path / "mission.out")
-    try:
+    with launched(mission_argv(mission, free_port(), tmp_path, 160.0), tmp_path / "mission.out", mission) as launcher:
         log_path = tmp_path / "mission.log"
         wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 4, "pick-ups")
         os.kill(pid_of(mission, "c001"), signal.SIGKILL)
         assert launcher.wait(timeout=120) == 0
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        kill_all(mission)
     log = read_log(tmp_path / "mission.log")
     left = [e for e in log.events if e.event == "robot_left"]
     assert [e.robot_id for e in left] == ["c001"]
@@ -120,18 +110,13 @@ def test_a_robot_killed_mid_mission_is_seen_gone_and_nothing_counts_twice(tmp_pa
 def test_robots_grouped_in_processes_are_each_themselves_and_a_killed_group_loses_each_of_its_robots(tmp_path):
     mission = f"group{os.getpid()}"
     argv = mission_argv(mission, free_port(), tmp_path, 160.0) + ["--robots-per-process", "3"]
-    launcher = start(argv, tmp_path / "mission.out")
-    try:
+    with launched(argv, tmp_path / "mission.out", mission) as launcher:
         log_path = tmp_path / "mission.log"
         wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 4, "pick-ups")
         groups = {ids: pids_of_group(mission, ids) for ids in ("c000,c001,c002", "o000,o001,o002")}
         assert all(len(p) == 1 for p in groups.values()), groups  # six robots, two processes
         os.kill(groups["c000,c001,c002"][0], signal.SIGKILL)
         assert launcher.wait(timeout=120) == 0, (tmp_path / "mission.out").read_text()
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        kill_all(mission)
     log = read_log(tmp_path / "mission.log")
     assert sorted(e.robot_id for e in log.events if e.event == "robot_joined") == [
         "c000", "c001", "c002", "o000", "o001", "o002"]  # a token each
@@ -254,8 +239,7 @@ def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_cra
 
     mission = f"junk{os.getpid()}"
     port = free_port()
-    launcher = start(mission_argv(mission, port, tmp_path, 120.0), tmp_path / "mission.out")
-    try:
+    with launched(mission_argv(mission, port, tmp_path, 120.0), tmp_path / "mission.out", mission) as launcher:
         wait_for_start(tmp_path)
         with zenoh.open(operator_config(mission, port)) as session:  # an operator's tool gone wrong
             for _ in range(20):
@@ -267,10 +251,6 @@ def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_cra
                 for payload in GARBAGE.values():
                     list(session.get(f"hrt/{mission}/{key}", payload=payload, timeout=1.0))
         assert launcher.wait(timeout=120) == 0, (tmp_path / "mission.out").read_text()
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        kill_all(mission)
     results = read_json(tmp_path / "results.json")
     assert results["end"] == "duration reached" and results["nodes_lost"] == []
     assert results["rescued"] > 0
@@ -315,9 +295,8 @@ def test_only_operators_may_command_thousands_of_attempts_none_obeyed_and_the_op
 
     mission = f"sec{os.getpid()}"
     port = free_port()
-    launcher = start(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out")
     attempts = 2000
-    try:
+    with launched(mission_argv(mission, port, tmp_path, 3000.0), tmp_path / "mission.out", mission) as launcher:
         wait_for_start(tmp_path)
         config = operator_config(mission, port)
         config.insert_json5("transport/auth/usrpwd", '{"user": "intruder", "password": "guess"}')
@@ -340,10 +319,6 @@ def test_only_operators_may_command_thousands_of_attempts_none_obeyed_and_the_op
         time.sleep(2.0)
         launcher.send_signal(signal.SIGINT)
         assert launcher.wait(timeout=60) == 130
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        kill_all(mission)
     log = read_log(tmp_path / "mission.log")
     acks = [e for e in log.events if e.event == "ack"]
     assert not any("forged-" in e.detail for e in acks)  # 0 obeyed: no robot even saw one

@@ -14,7 +14,7 @@ import subprocess
 import sys
 
 import pytest
-from mission_harness import ROOT, free_port, hrt, kill_all, pid_of, processes_of, start, wait_for, wait_for_start
+from mission_harness import ROOT, free_port, hrt, launched, pid_of, processes_of, wait_for, wait_for_start
 from test_live_parts import check_log_against_score
 from test_mission_live import credentials
 
@@ -61,8 +61,8 @@ def test_a_failed_assertion_exits_1_naming_it_and_a_tools_request_for_a_stranger
     scenario.write_text(CARRIER_FAILS + '\n[[assertions]]\nkind = "rescued_at_least"\ncount = 1000\n')
     mission = f"fails{os.getpid()}"
     port = free_port()
-    launcher = start(live(scenario, mission, port, tmp_path / "m", 20.0, "--duration", "60"), tmp_path / "mission.out")
-    try:
+    argv = live(scenario, mission, port, tmp_path / "m", 20.0, "--duration", "60")
+    with launched(argv, tmp_path / "mission.out", mission) as launcher:
         wait_for_start(tmp_path / "m")
         asked = subprocess.run([sys.executable, "examples/request.py", "ghost", "carry", "--connect",
                                 f"tcp/127.0.0.1:{port}", "--mission", mission, "--credentials", str(credentials(mission))],
@@ -70,10 +70,6 @@ def test_a_failed_assertion_exits_1_naming_it_and_a_tools_request_for_a_stranger
         assert asked.returncode == 0, asked.stderr
         assert "refused: unknown person 'ghost'" in asked.stdout
         assert launcher.wait(timeout=120) == 1
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        kill_all(mission)
     out = (tmp_path / "mission.out").read_text()
     assert "FAIL rescued at least 1000: rescued " in out
     assert "PASS every request served within 200 s" in out
@@ -88,9 +84,9 @@ def test_a_carrier_killed_with_the_requested_victim_on_board_the_team_is_formed_
     scenario.write_text(without_faults(CARRIER_FAILS))
     mission = f"killed{os.getpid()}"
     out = tmp_path / "m"
-    launcher = start(live(scenario, mission, free_port(), out, 20.0, "--duration", "240"), tmp_path / "mission.out")
     log_path = out / "mission.log"
-    try:
+    argv = live(scenario, mission, free_port(), out, 20.0, "--duration", "240")
+    with launched(argv, tmp_path / "mission.out", mission) as launcher:
         wait_for_start(out)
 
         def carrying():
@@ -107,10 +103,6 @@ def test_a_carrier_killed_with_the_requested_victim_on_board_the_team_is_formed_
         lead, victim = wait_for(carrying, "the lead to pick the requested victim up")
         os.kill(pid_of(mission, lead), signal.SIGKILL)
         assert launcher.wait(timeout=150) == 0, (tmp_path / "mission.out").read_text()
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        kill_all(mission)
     events = read_log(log_path).events
     assert [e.robot_id for e in events if e.event == "robot_left"] == [lead]
     assert any(e.event == "dropped" and e.robot_id == lead and victim in e.victims for e in events)

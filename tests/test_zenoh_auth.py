@@ -145,11 +145,12 @@ def test_only_an_operator_can_command_and_the_router_log_counts_every_refused_at
     denials = count_denials(log)
     puts = {key: n for (user, message, key), n in denials.items() if user == "intruder" and message == "put"}
     assert puts == {"hrt/m/robot/c1/cmd": 1000, "hrt/m/robot/all/cmd": 500, "hrt/m/robot/carrier/cmd": 500}
-    assert not [d for d in denials if d[0] == "alice"], denials
-    # c1 sent no command; its subscription to hrt/m/robot/** makes the router weigh a put and a delete on the
-    # declared prefix hrt/m/robot once (no message was sent): that is all the log has of it
-    assert {d: n for d, n in denials.items() if d[0] == "c1"} in ({}, {("c1", "put", "hrt/m/robot"): 1,
-                                                                       ("c1", "delete", "hrt/m/robot"): 1})
+    # c1 and alice were refused nothing they sent; their subscriptions (hrt/m/robot/**, hrt/m/robot/*/state) make
+    # the router weigh a put and a delete on the declared prefix hrt/m/robot once (no message was sent): that is
+    # all the log has of them
+    for user in ("c1", "alice"):
+        assert {d: n for d, n in denials.items() if d[0] == user} in ({}, {(user, "put", "hrt/m/robot"): 1,
+                                                                           (user, "delete", "hrt/m/robot"): 1})
 
 
 def test_counting_denials_reads_zenohs_trace_lines():
@@ -195,25 +196,29 @@ def test_hrt_console_logs_in_with_the_operators_credentials_and_refuses_a_robots
     assert "cannot reach" not in as_operator.stdout
 
 
-def test_a_robots_login_cannot_order_tasks_script_faults_form_teams_or_speak_for_the_world(router):
+WORLD_ONLY = ("robot/c1/task", "robot/c1/fault", "team/assignment", "team/arbiter", "team/t0/awards", "world/score",
+              "world/end", "world/start", "human/medic1/state")
+
+
+@pytest.mark.parametrize("user, own_key", [("c1", "team/t0/bid"), ("alice", "robot/c1/cmd")])
+def test_neither_a_robots_nor_an_operators_login_can_order_tasks_script_faults_form_teams_or_speak_for_the_world(
+        router, user, own_key):
     endpoint, credentials, _log = router
-    world_only = ("robot/c1/task", "robot/c1/fault", "team/assignment", "team/arbiter", "world/score", "world/end",
-                  "human/medic1/state")
     received: list[tuple[str, bytes]] = []
-    with session_as(endpoint, credentials, "world") as world, session_as(endpoint, credentials, "c1") as robot, \
-            session_as(endpoint, credentials, "alice") as operator:
-        watch = operator.declare_subscriber("hrt/m/**", lambda s: received.append((str(s.key_expr),
-                                                                                    s.payload.to_bytes())))
-        # what a robot does put still goes through (so the silence below is the ACL's, not a lost link)
-        eventually(lambda: ("hrt/m/team/t0/bid", b"robot") in received,
-                   pump=lambda: robot.put("hrt/m/team/t0/bid", b"robot"))
-        for key in world_only:
+    with session_as(endpoint, credentials, "world") as world, session_as(endpoint, credentials, user) as other, \
+            session_as(endpoint, credentials, "c1") as watcher:
+        watch = watcher.declare_subscriber("hrt/m/**", lambda s: received.append((str(s.key_expr),
+                                                                                   s.payload.to_bytes())))
+        # what this login does put still goes through (so the silence below is the ACL's, not a lost link)
+        eventually(lambda: (f"hrt/m/{own_key}", b"other") in received,
+                   pump=lambda: other.put(f"hrt/m/{own_key}", b"other"))
+        for key in WORLD_ONLY:
             for _ in range(20):
-                robot.put(f"hrt/m/{key}", b"robot")
-        for key in world_only:
+                other.put(f"hrt/m/{key}", b"other")
+        for key in WORLD_ONLY:
             world.put(f"hrt/m/{key}", b"world")
-        eventually(lambda: {k for k, p in received if p == b"world"} == {f"hrt/m/{k}" for k in world_only})
-        assert not [k for k, p in received if p == b"robot" and k != "hrt/m/team/t0/bid"]
+        eventually(lambda: {k for k, p in received if p == b"world"} == {f"hrt/m/{k}" for k in WORLD_ONLY})
+        assert not [k for k, p in received if p == b"other" and k != f"hrt/m/{own_key}"]
         watch.undeclare()
 
 
