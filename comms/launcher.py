@@ -262,6 +262,10 @@ def check_port_free(endpoint: str) -> None:
     if proto != "tcp" or not port.isdigit():
         return
     with socket.socket(socket.AF_INET6 if host.startswith("[") else socket.AF_INET, socket.SOCK_STREAM) as s:
+        if os.name == "posix":
+            # as Zenoh's listener binds: a port whose last connections linger in TIME_WAIT (a mission that just
+            # ended) is free to listen on; one that another socket listens on is still refused
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind((host.strip("[]"), int(port)))
         except OSError as exc:
