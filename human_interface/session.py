@@ -29,7 +29,7 @@ from hrt.bus import Bus
 from hrt.clock import Clock, WallClock
 from hrt.messages import (
     VERBS, Ack, ArbiterRecord, ConstantsRequest, HumanRequest, HumanState, MissionConstants, MissionEvent,
-    RequestStatus, RobotState, Score, TreeSnapshot, VictimReport,
+    RequestStatus, RobotState, Score, TeamAssignment, TreeSnapshot, VictimReport,
 )
 from human_interface import view
 from human_interface.acks import DEFAULT_ACK_TIMEOUT_S, AckTracker
@@ -47,7 +47,7 @@ WATCHED: dict[str, type] = {
     keys.ALL_STATES: RobotState, keys.ALL_TREES: TreeSnapshot, keys.ALL_ACKS: Ack, keys.LOG: MissionEvent,
     keys.WORLD_SCORE: Score, keys.ALL_VICTIM_REPORTS: VictimReport,
     keys.ALL_HUMAN_STATES: HumanState, keys.ALL_HUMAN_REQUESTS: HumanRequest, keys.ALL_HUMAN_REPLIES: RequestStatus,
-    keys.ARBITER: ArbiterRecord,
+    keys.ARBITER: ArbiterRecord, keys.ASSIGNMENT: TeamAssignment,
 }
 SENDS = (*VERBS, "request")  # lines that put something on the bus
 
@@ -104,6 +104,7 @@ class OperatorSession:
         self._owned: list[Bus] = []  # buses this session opened through ``connect``
         self._connect = connect
         self._next_connect_s = 0.0
+        self._next_team_ask_s = 0.0
         self._tag = uuid.uuid4().hex[:6]  # command ids unique across consoles
         self._timer: _Timer | None = None
         self._subscriptions: list[Any] = []
@@ -145,6 +146,17 @@ class OperatorSession:
 
     def roster(self) -> Roster:
         return Roster(self.snapshot.kinds(), self.snapshot.specialties(), self.zones)
+
+    def _ask_team(self) -> None:
+        """The mission's robots from the world (``team/assignment``), until it has answered once (later changes
+        arrive on the key): a console that has just connected then knows every robot, not only those whose first
+        state it has heard. Asked at most every RECONNECT_EVERY_S while no world answers."""
+        if self.snapshot.assignment is not None or self.bus is None or self.clock.now_s() < self._next_team_ask_s:
+            return
+        self._next_team_ask_s = self.clock.now_s() + RECONNECT_EVERY_S
+        reply = self.bus.request(keys.ASSIGNMENT, ConstantsRequest(robot_id=self.operator), CONSTANTS_TIMEOUT_S)
+        if isinstance(reply, TeamAssignment) and self.snapshot.assignment is None:
+            self.snapshot.take(reply)
 
     def _constants(self) -> MissionConstants | None:
         if self.snapshot.constants is None and self.bus is not None:
@@ -193,6 +205,8 @@ class OperatorSession:
             self.bad_lines += 1
             self.emit(f"no mission reachable at {self.where}: nothing sent")
             return BAD
+        if first:
+            self._ask_team()
         constants = self._constants() if first in ("goto", "request") else self.snapshot.constants
         parsed = parse(line, self.roster(), constants)
         if parsed is None:

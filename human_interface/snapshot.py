@@ -4,7 +4,8 @@ A :class:`MissionSnapshot` is fed the messages the console receives (:meth:`Miss
 pure renderers of :mod:`human_interface.view`. It keeps the latest RobotState and TreeSnapshot per robot, the acks
 per command and the last ack per robot, the last mission events, the score, and the victims the teams reported;
 and, in a mission with people, the latest HumanState per person, each request seen (``human/<id>/request``) with
-the latest reply to it, and the needs arbiter's records (``team/arbiter``).
+the latest reply to it, and the needs arbiter's records (``team/arbiter``); and the team assignment, whose members
+are robots of the mission before their first state arrives.
 It does no I/O and reads no clock: every message carries its own stamp.
 """
 
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 
 from hrt.messages import (
     Ack, ArbiterRecord, HumanRequest, HumanState, MissionConstants, MissionEvent, RequestStatus, RobotState, Score,
-    TreeSnapshot, VictimReport,
+    TeamAssignment, TreeSnapshot, VictimReport,
 )
 
 LOG_KEPT = 1000
@@ -47,6 +48,7 @@ class MissionSnapshot:
     requests: dict[str, HumanRequest] = field(default_factory=dict)  # request id -> the request (the latest kept)
     replies: dict[str, RequestStatus] = field(default_factory=dict)  # request id -> the latest reply to it
     records: deque[ArbiterRecord] = field(default_factory=lambda: deque(maxlen=RECORDS_KEPT))
+    assignment: TeamAssignment | None = None  # the mission's robots and teams, as the world lists them
 
     def take(self, message: object) -> None:
         """Fold one received message in (types the snapshot does not keep are ignored)."""
@@ -78,10 +80,14 @@ class MissionSnapshot:
                 self.replies.pop(next(iter(self.replies)))
         elif isinstance(message, ArbiterRecord):
             self.records.append(message)
+        elif isinstance(message, TeamAssignment):
+            self.assignment = message
 
     def kinds(self) -> dict[str, str]:
-        """Robot id -> kind, for every robot seen."""
-        return {robot_id: state.kind for robot_id, state in self.states.items()}
+        """Robot id -> kind, for every robot of the team assignment and every robot seen (a robot may be in the
+        mission before its first state arrives, or publish states without being in the assignment)."""
+        members = {m.robot_id: m.kind for m in self.assignment.members} if self.assignment is not None else {}
+        return members | {robot_id: state.kind for robot_id, state in self.states.items()}
 
     def specialties(self) -> dict[str, str]:
         """Person id -> specialty, for every person seen."""

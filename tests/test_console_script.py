@@ -128,3 +128,38 @@ def test_with_no_mission_reachable_an_order_is_one_line_and_the_console_keeps_ru
     assert after(lines, "help pause") == ["pause TARGET: hold where it is (a UGV stops, a UAV hovers), keeping its task"]
     assert after(lines, "estop c1") == [f"no mission reachable at {endpoint}: nothing sent"]
     assert done.returncode == 2
+
+
+def test_a_console_knows_the_missions_robots_from_the_team_assignment_before_their_first_states():
+    from hrt import keys
+    from hrt.bus import InMemoryBus
+    from hrt.clock import LockstepClock
+    from hrt.messages import Command, ConstantsRequest, TeamAssignment, TeamMember
+    from human_interface.session import BAD, DONE, OperatorSession
+
+    def member(robot_id, kind):
+        return TeamMember(robot_id=robot_id, kind=kind, team="t0", strip_index=0, strip_count=1, sees_whole_area=False)
+
+    clock = LockstepClock()
+    bus = InMemoryBus(EnvelopeCodec(MESSAGE_TYPES), clock=clock)
+    lines: list[str] = []
+    sent: list[tuple[str, Command]] = []
+    bus.subscribe(keys.ALL_COMMANDS, lambda key, c: sent.append((key, c)))
+    session = OperatorSession(bus, "alice", lines.append, clock=clock)
+    # no world yet: only robots heard of are known
+    assert session.execute("pause c000") == BAD and sent == []
+    assert lines[-1].startswith("unknown robot or kind 'c000'")
+    team = TeamAssignment(members=(member("c000", "carrier"), member("o000", "observer")))
+    asked: list[ConstantsRequest] = []
+    bus.serve(keys.ASSIGNMENT, lambda key, request: asked.append(request) or team)
+    clock.advance(10.0)  # past the console's pause between asks
+    # a world that answers: every robot of the mission is known, though none has published a state yet
+    assert session.execute("pause c000") == DONE
+    assert session.execute("pause observer") == DONE
+    bus.pump()
+    assert [(key, c.target) for key, c in sent] == [("robot/c000/cmd", "c000"), ("robot/observer/cmd", "observer")]
+    assert lines[-1].startswith("sent pause observer") and lines[-1].endswith("to o000")
+    assert len(asked) == 1  # asked once; later changes come on the key
+    bus.publish(keys.ASSIGNMENT, TeamAssignment(members=(*team.members, member("s000", "supplier")), revision=1))
+    bus.pump()
+    assert session.execute("resume s000") == DONE
