@@ -82,7 +82,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         bus = connect()
     except UserInputError as exc:
-        print(f"hrt console: {exc} (orders are not sent until it answers)", flush=True)
+        # a secured router refuses a session without credentials just as a missing one would: say which it may be
+        login = "" if credentials is not None else (
+            f"; and no credentials were found for mission {args.mission!r} at {str(credentials_path)!r}: a secured "
+            "mission wants them (is the mission name right? or give --credentials FILE)")
+        print(f"hrt console: {exc} (orders are not sent until it answers){login}", flush=True)
         bus = None
     settle_heap()
     try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -117,13 +118,16 @@ def test_hrt_console_runs_a_script_file_and_reads_stdin_when_it_is_not_a_termina
     assert piped.stdout.splitlines()[-1].startswith("expectation failed: expect o1 estop (o1 is operator paused")
 
 
-def test_with_no_mission_reachable_an_order_is_one_line_and_the_console_keeps_running():
+def test_with_no_mission_reachable_an_order_is_one_line_and_the_console_keeps_running(tmp_path: Path):
     endpoint = free_tcp_endpoint()  # nobody listens there
     done = subprocess.run([*HRT, "--connect", endpoint], input="pause all\nhelp pause\nestop c1\n",
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=60, env={**os.environ, "HRT_STATE_DIR": str(tmp_path)})
     lines = done.stdout.splitlines()
-    assert lines[0] == (f"hrt console: cannot reach a Zenoh router at {endpoint}: is it running? "
-                        "(orders are not sent until it answers)")
+    # no credentials either: a secured router would refuse the session just as an absent one does, so both are named
+    missing = tmp_path / "default" / "credentials.json"
+    assert lines[0] == (f"hrt console: cannot reach a Zenoh router at {endpoint}: is it running? (orders are not sent "
+                        f"until it answers); and no credentials were found for mission 'default' at {str(missing)!r}: "
+                        "a secured mission wants them (is the mission name right? or give --credentials FILE)")
     assert after(lines, "pause all") == [f"no mission reachable at {endpoint}: nothing sent"]
     assert after(lines, "help pause") == ["pause TARGET: hold where it is (a UGV stops, a UAV hovers), keeping its task"]
     assert after(lines, "estop c1") == [f"no mission reachable at {endpoint}: nothing sent"]
