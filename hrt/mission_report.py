@@ -16,6 +16,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hrt.keys import robot_state
 from hrt.messages import MissionEnd, MissionEvent, RobotState, Score
 
 
@@ -35,8 +36,15 @@ class MissionWatch:
     events: list[MissionEvent] = field(default_factory=list)
     end: MissionEnd | None = None
     obeyed: Counter = field(default_factory=Counter)  # accepted commands per robot, from the mission log at the end
+    # the mission's robots (None: any): a state from another, or on another robot's key, is not a track but counted
+    # here per key (a tool that publishes states for a robot the mission does not have)
+    robot_ids: frozenset[str] | None = None
+    ignored: Counter = field(default_factory=Counter)
 
     def on_state(self, key: str, state: RobotState) -> None:
+        if self.robot_ids is not None and (state.robot_id not in self.robot_ids or key != robot_state(state.robot_id)):
+            self.ignored[key] += 1
+            return
         track = self.tracks.setdefault(state.robot_id, Track(kind=state.kind))
         if not (math.isfinite(state.x_m) and math.isfinite(state.y_m)):
             return
@@ -90,6 +98,7 @@ def report(watch: MissionWatch, meta: dict) -> dict:
         "energy_percent": round(energy, 3),
         "energy_per_rescued": round(energy / rescued, 4) if rescued else None,
         "robots": robots,
+        "states_ignored": dict(sorted(watch.ignored.items())),  # key -> states not of the mission's robot there
     }
 
 

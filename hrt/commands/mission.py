@@ -166,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
                                uav_model="point-mass" if args.uav_model == "point-mass" else "jsbsim",
                                lockstep=args.lockstep, credentials=credentials, operator=args.operator,
                                robots_per_process=robots_per_process(len(roster), args.robots_per_process))
-    watch = MissionWatch()
+    watch = MissionWatch(robot_ids=frozenset(robot_id for robot_id, _ in roster))
     real = WallClock(1.0)
     err = sys.stderr
     print(f"hrt mission: {scenario.name} ({len(roster)} robots), {args.speed:g}x, "

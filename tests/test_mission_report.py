@@ -1,0 +1,29 @@
+"""The launcher's report of a live mission: only the mission's robots, each on its own key, make its tracks."""
+
+from __future__ import annotations
+
+from hrt import keys
+from hrt.messages import RobotState
+from hrt.mission_report import MissionWatch, report
+
+
+def state(robot_id: str, t_s: float, x_m: float, energy: float = 1.0) -> RobotState:
+    return RobotState(robot_id=robot_id, kind="carrier", team="t0", stamp_s=t_s, x_m=x_m, y_m=0.0, z_m=0.0,
+                      vx_m_s=0.0, vy_m_s=0.0, energy_fraction=energy, body_mode="moving", operator_mode="", need="",
+                      task="", load=0, award=None, rounds=0)
+
+
+def test_states_of_robots_the_mission_does_not_have_or_on_another_robots_key_are_counted_not_tracked():
+    watch = MissionWatch(robot_ids=frozenset({"c000", "c001"}))
+    watch.on_state(keys.robot_state("c000"), state("c000", 0.0, 0.0))
+    watch.on_state(keys.robot_state("c000"), state("c000", 0.5, 3.0, energy=0.9))
+    watch.on_state(keys.robot_state("zz01"), state("zz01", 0.5, 1.0))  # a robot the mission does not have
+    watch.on_state(keys.robot_state("c000"), state("c001", 0.5, 50.0))  # c001's name on c000's key
+    watch.on_state(keys.robot_state("c000"), state("zz01", 0.5, 9.0))
+    doc = report(watch, {})
+    assert sorted(doc["robots"]) == ["c000"]
+    assert doc["robots"]["c000"]["distance_m"] == 3.0 and doc["robots"]["c000"]["states_heard"] == 2
+    assert doc["states_ignored"] == {"robot/c000/state": 2, "robot/zz01/state": 1}
+    anyone = MissionWatch()  # not told the roster: every state is a robot's
+    anyone.on_state(keys.robot_state("zz01"), state("zz01", 0.0, 0.0))
+    assert sorted(report(anyone, {})["robots"]) == ["zz01"] and report(anyone, {})["states_ignored"] == {}
