@@ -16,7 +16,7 @@ import os
 import signal
 import threading
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Iterator, Mapping
 
 from comms.presence import Presence
 from comms.zenoh_bus import ZenohBus
@@ -79,6 +79,13 @@ def report_drops(bus: ZenohBus, node_id: str) -> None:
     for key, reasons in sorted(bus.dropped.items()):
         counts = ", ".join(f"{reason} x{n}" for reason, n in sorted(reasons.items()))
         log.warning("%s: dropped on %s%s: %s", node_id, bus.prefix, key, counts)
+
+
+def report_refused(refused: Mapping[tuple[str, str], int], node_id: str) -> None:
+    """One line per key and reason: the well-formed messages a node dropped all the same (a command for nobody
+    of the mission, a payload of another type), as :func:`report_drops` does for the malformed ones."""
+    for (key, why), n in sorted(refused.items()):
+        log.warning("%s: refused on %s: %s x%d", node_id, key, why, n)
 
 
 def settle_heap() -> None:

@@ -10,7 +10,7 @@ Keys for each message are built by :mod:`hrt.keys`.
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import Annotated, ClassVar, Literal
 
 import msgspec
 
@@ -323,14 +323,19 @@ Verb = Literal["pause", "resume", "abort", "goto", "return", "estop", "release"]
 VERBS: tuple[str, ...] = ("pause", "resume", "abort", "goto", "return", "estop", "release")
 
 
+# a name or id a command carries: robots echo the id and the operator's name in every ack and the mission log keeps
+# them, so one command cannot make either grow by megabytes
+CommandText = Annotated[str, msgspec.Meta(max_length=128)]
+
+
 class Command(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """An operator command on ``robot/<target>/cmd``: target is a robot id, a kind, or ``all``."""
 
     SCHEMA: ClassVar[str] = "hrt.command/1"
-    command_id: str
+    command_id: CommandText
     verb: Verb
-    target: str
-    operator: str = ""
+    target: CommandText
+    operator: CommandText = ""
     x_m: float | None = None  # goto
     y_m: float | None = None
     place: Literal["shelter", "charger"] = "shelter"  # return

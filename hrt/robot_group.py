@@ -106,8 +106,8 @@ class GroupCommands:
     ``all`` -- through :meth:`hrt.robot_node.RobotNode.receive_command` (the nodes are built with
     ``own_commands=False``). A target that is neither a robot of the mission (``roster_ids``), nor a kind, nor
     ``all`` names nobody: dropped and counted in :attr:`refused` (key, why), logged once per key; commands for
-    robots of other groups are simply not this group's. A payload of another type on a command key is counted
-    there too.
+    robots of other groups are simply not this group's. A command whose own target is not its key's, and a payload
+    of another type on a command key, are counted there too.
     """
 
     def __init__(self, bus, nodes: Sequence[RobotNode], roster_ids: Sequence[str]) -> None:
@@ -123,6 +123,9 @@ class GroupCommands:
 
     def _on_command(self, key: str, command: Command) -> None:
         target = key.split("/")[1]
+        if command.target != target:
+            self.refused.add(key, f"a command for {command.target!r} on the key of {target!r}")
+            return  # a command travels on its own target's key
         named = self._by_target.get(target)
         if named is None:
             if target not in self._known:

@@ -241,6 +241,7 @@ class RobotNode:
             self.unheard += 1
             return
         if target != command.target:
+            self.refused.add(key, f"a command for {command.target!r} on the key of {target!r}")
             return  # a command travels on its target's key
         self.brain.on_command(command)
         if flush:

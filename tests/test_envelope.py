@@ -147,3 +147,19 @@ def test_the_json_schema_describes_the_envelope_and_the_data():
     assert pose["properties"]["x_m"] == {"type": "number"}
     assert set(pose["required"]) == {"x_m", "y_m"}
     assert schemas([Pose, Ack]).keys() == {"hrt.pose/1", "hrt.ack/2"}
+
+
+def test_a_command_whose_names_would_swell_every_ack_and_the_log_is_refused_on_the_way_in_and_out():
+    from hrt.messages import MESSAGE_TYPES, Command
+
+    codec = EnvelopeCodec(MESSAGE_TYPES)
+    data = {"command_id": "x1", "verb": "pause", "target": "all", "operator": "a" * 128}
+    command = {"schema": "hrt.command/1", "sender": "tool", "stamp_s": 0.0, "seq": 1, "data": data}
+    assert codec.decode(json.dumps(command).encode()).data.operator == "a" * 128
+    for field in ("operator", "command_id", "target"):
+        swollen = {**command, "data": {**data, field: "a" * 129}}
+        with pytest.raises(EnvelopeError) as refused:
+            codec.decode(json.dumps(swollen).encode())
+        assert refused.value.kind == "bad data" and f"$.{field}" in refused.value.reason
+    with pytest.raises(EnvelopeError):  # a sender finds out at once
+        codec.encode(Command(command_id="x1", verb="pause", target="all", operator="a" * 129), "tool", 0.0, 1)

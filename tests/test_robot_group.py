@@ -104,17 +104,24 @@ def test_a_group_subscription_gives_a_command_to_exactly_the_robots_it_names_eac
 
 
 def test_a_command_for_no_robot_of_the_mission_or_of_the_wrong_type_is_dropped_and_counted_by_every_group():
-    from hrt.messages import MissionEvent
+    from hrt.messages import Command, MissionEvent
 
     live, acks = grouped_mission()
     before = len(acks)
     command(live, "zz9", "nobody")
     live.bus.publish("robot/c000/cmd", MissionEvent(event="ack", stamp_s=0.0))
+    live.bus.publish("robot/c001/cmd", Command(command_id="astray", verb="pause", target="c002", operator="op"))
     live.bus.pump()
     assert len(acks) == before  # nobody answered
     for group in live.groups:
         assert sum(n for (key, why), n in group.refused.items() if key == "robot/zz9/cmd") == 1
         assert sum(n for (key, why), n in group.refused.items() if key == "robot/c000/cmd") == 1
+        assert group.refused[("robot/c001/cmd", "a command for 'c002' on the key of 'c001'")] == 1
+    solo = live.nodes["o002"]  # takes its commands itself: counts the one on its kind's key for another
+    live.bus.publish("robot/observer/cmd", Command(command_id="astray2", verb="pause", target="o002", operator="op"))
+    live.bus.pump()
+    assert solo.refused[("robot/observer/cmd", "a command for 'o002' on the key of 'observer'")] == 1
+    assert len(acks) == before
     command(live, "c002", "still")  # and the groups go on
     assert accepted_by(acks, "still") == ["c002"]
 

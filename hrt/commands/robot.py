@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from comms.live_node import MissionClock, StopFlag, open_node, settle_heap
+    from comms.live_node import MissionClock, StopFlag, open_node, report_refused, settle_heap
     from hrt import keys
     from hrt.clock import WallClock
     from hrt.commands.world import zenoh_defaults
@@ -219,6 +219,9 @@ def run(args: argparse.Namespace) -> int:
             group.stop_safely()
             bus.pump(timeout_s=0.05)
             commands.close()
+            report_refused(commands.refused, ",".join(ids))
+            for node in nodes:
+                report_refused(node.refused, node.robot_id)
             group.close()
             if closer is not None:
                 closer()
