@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.experiment import run_experiment
+    from hrt.output import out_folder
     from hrt.scenario import PAPER_SCENARIOS, load_scenario
 
     if args.trials < 1:
@@ -52,25 +53,21 @@ def run(args: argparse.Namespace) -> int:
     scenarios = [load_scenario(name) for name in (args.scenario or PAPER_SCENARIOS)]
     if args.duration is not None:
         scenarios = [s.with_duration(args.duration) for s in scenarios]
-    if args.out is not None:
-        if args.out.exists() and not args.out.is_dir():
-            raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
-
-    err = Console(stderr=True)
-    total = args.trials * len(scenarios)
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=err, transient=True, disable=args.json) as progress:
-        task = progress.add_task("trials", total=total)
-        executor = executor_for(args.workers, args.cluster)
-        try:
-            experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
-                                        on_trial_done=lambda result: progress.advance(task), executor=executor)
-        finally:
-            if hasattr(executor, "close"):
-                executor.close()
+    with out_folder(args.out):  # made before the trials run; removed again if they fail
+        err = Console(stderr=True)
+        total = args.trials * len(scenarios)
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      console=err, transient=True, disable=args.json) as progress:
+            task = progress.add_task("trials", total=total)
+            executor = executor_for(args.workers, args.cluster)
+            try:
+                experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
+                                            on_trial_done=lambda result: progress.advance(task), executor=executor)
+            finally:
+                if hasattr(executor, "close"):
+                    executor.close()
 
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
         report.write_json(experiment, args.out / "results.json")
         report.write_csv(experiment, args.out / "results.csv")
         if not args.no_figure:

@@ -30,16 +30,16 @@ def run(args: argparse.Namespace) -> int:
 
     from hrt.arbiter import why
     from hrt.errors import UserInputError
+    from hrt.output import out_folder
     from hrt.runner import Trial
     from hrt.scenario import load_scenario
 
     if args.seed < 0:
         raise UserInputError(f"--seed must be >= 0, got {args.seed}")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
     scenario = load_scenario(args.scenario)  # a robot-only scenario runs with form_teams, and asserts nothing
-    trial = Trial(scenario, args.seed)
-    result = trial.run()
+    with out_folder(args.out):  # made before the trial runs; removed again if it fails
+        trial = Trial(scenario, args.seed)
+        result = trial.run()
     session = trial.session
     if not args.quiet:
         print(f"{scenario.name}: seed {args.seed}, {result.duration_s:g} s: rescued {result.rescued}, "
@@ -57,7 +57,6 @@ def run(args: argparse.Namespace) -> int:
     for verdict in verdicts:
         print(str(verdict))
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
         entries = sorted([(e.stamp_s, 0, e) for e in (session.log if session else [])]
                          + [(r.stamp_s, 1, r) for r in (session.records if session else [])], key=lambda x: (x[0], x[1]))
         with (args.out / "log.jsonl").open("w") as handle:

@@ -40,30 +40,29 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.mapfamily import PARAMETERS, family
+    from hrt.output import out_folder
 
     if args.workers is not None and args.workers < 1:
         raise UserInputError(f"--workers must be at least 1, got {args.workers}")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
     fam = family(args.family)
     if not 1 <= args.maps <= sweeps.MAX_MAPS:
         raise UserInputError(f"--maps must be between 1 and {sweeps.MAX_MAPS}, got {args.maps}")
-    executor = executor_for(args.workers, args.cluster)
-    total = args.maps * len(fam.scenarios) * max(args.trials, 0)
-    try:
-        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      console=Console(stderr=True), transient=True, disable=args.json) as progress:
-            task = progress.add_task("trials", total=total)
-            result = sweeps.run_sweep(fam, args.maps, args.trials, args.seed, args.duration, executor,
-                                      on_trial_done=lambda _: progress.advance(task))
-    finally:
-        close = getattr(executor, "close", None)
-        if close:
-            close()
+    with out_folder(args.out):  # made before the trials run; removed again if they fail
+        executor = executor_for(args.workers, args.cluster)
+        total = args.maps * len(fam.scenarios) * max(args.trials, 0)
+        try:
+            with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                          console=Console(stderr=True), transient=True, disable=args.json) as progress:
+                task = progress.add_task("trials", total=total)
+                result = sweeps.run_sweep(fam, args.maps, args.trials, args.seed, args.duration, executor,
+                                          on_trial_done=lambda _: progress.advance(task))
+        finally:
+            close = getattr(executor, "close", None)
+            if close:
+                close()
 
     doc = sweeps.document(result)
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "sweep.json").write_text(json.dumps(doc, indent=2) + "\n")
         sweeps.write_csv(result, args.out / "sweep.csv")
         if not args.no_figure:

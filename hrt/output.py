@@ -1,0 +1,64 @@
+"""Where the commands write: the ``--out`` folder of ``hrt experiment``, ``hrt sweep`` and ``hrt run-mission``.
+
+:func:`out_folder` makes that folder *before* the command runs, so that a run of minutes never ends in a
+traceback because the folder cannot be made (a parent is a plain file, a read-only or virtual file system): a
+folder that cannot be made is a :class:`hrt.errors.UserInputError` naming it and why, at once. If the command
+then fails (a bad scenario found later, an interrupt), the folders it made and left empty are removed again,
+so a failed command leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+from hrt.errors import UserInputError
+
+
+def _missing_folders(path: Path) -> list[Path]:
+    """The folders ``path.mkdir(parents=True)`` would make, outermost first (checks that what exists is a folder)."""
+    missing: list[Path] = []
+    for folder in [path, *path.parents]:
+        if folder.exists():
+            if not folder.is_dir():
+                if folder == path:
+                    raise UserInputError(f"--out {str(path)!r} exists and is not a directory")
+                raise UserInputError(f"--out {str(path)!r}: cannot make the folder: {str(folder)!r} is a file, "
+                                     f"not a directory")
+            break
+        missing.append(folder)
+    return missing[::-1]
+
+
+def make_out_folder(path: Path) -> list[Path]:
+    """Make ``path`` (and its missing parents); the folders made, outermost first. UserInputError (one line naming
+    the folder and the reason) when it cannot be made or written to."""
+    missing = _missing_folders(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserInputError(f"--out {str(path)!r}: cannot make the folder ({exc.strerror or exc})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise UserInputError(f"--out {str(path)!r}: the folder is not writable")
+    return missing
+
+
+@contextlib.contextmanager
+def out_folder(path: Path | None) -> Iterator[Path | None]:
+    """``with out_folder(args.out):`` around a command's run: the folder is made on entry (nothing when ``path``
+    is None); if the body raises, the folders made on entry are removed again when still empty."""
+    if path is None:
+        yield None
+        return
+    made = make_out_folder(path)
+    try:
+        yield path
+    except BaseException:
+        for folder in reversed(made):
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        raise
