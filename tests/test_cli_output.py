@@ -1,4 +1,5 @@
-"""What the commands write: an ``--out`` folder that cannot be made is refused before anything runs."""
+"""What the commands write: an ``--out`` folder that cannot be made is refused before anything runs; an error is
+exactly one line on stderr (no empty line before it), and a successful run writes nothing there."""
 
 import pytest
 
@@ -6,9 +7,10 @@ from hrt.cli import main
 
 
 def one_error_line(capsys) -> str:
-    err = capsys.readouterr().err.strip()
-    assert err and "\n" not in err and "Traceback" not in err, repr(err)
-    return err
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.endswith("\n") and err.strip(), repr(err)
+    assert "Traceback" not in err
+    return err.strip()
 
 
 def must_not_run(*args, **kwargs):
@@ -62,3 +64,18 @@ def test_a_failed_run_leaves_no_out_folder_behind(tmp_path, capsys):
     assert main(["experiment", "--scenario", "6C", "6C", "--trials", "1", "--out", str(out)]) == 2
     assert "given twice" in one_error_line(capsys)
     assert not (tmp_path / "new").exists()
+
+
+@pytest.mark.parametrize("command, what", [
+    (["experiment", "--scenario", "6C", "6C", "--trials", "1"], "given twice"),  # found once the run has begun
+    (["sweep", "--maps", "1", "--trials", "0"], "--trials must be at least 1"),
+])
+def test_an_error_found_during_the_run_is_exactly_one_line(command, what, capsys):
+    assert main(command) == 2
+    assert what in one_error_line(capsys)
+
+
+def test_a_successful_experiment_writes_nothing_on_stderr(capsys):
+    assert main(["experiment", "--scenario", "6C", "--trials", "1", "--duration", "5", "--workers", "1"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and "6C" in captured.out

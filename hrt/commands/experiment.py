@@ -56,8 +56,9 @@ def run(args: argparse.Namespace) -> int:
     with out_folder(args.out):  # made before the trials run; removed again if they fail
         err = Console(stderr=True)
         total = args.trials * len(scenarios)
+        # the bar only on a terminal: on a pipe or file rich would leave an empty line on stderr for it
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      console=err, transient=True, disable=args.json) as progress:
+                      console=err, transient=True, disable=args.json or not err.is_terminal) as progress:
             task = progress.add_task("trials", total=total)
             executor = executor_for(args.workers, args.cluster)
             try:

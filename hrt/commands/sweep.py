@@ -51,8 +51,10 @@ def run(args: argparse.Namespace) -> int:
         executor = executor_for(args.workers, args.cluster)
         total = args.maps * len(fam.scenarios) * max(args.trials, 0)
         try:
+            err = Console(stderr=True)
+            # the bar only on a terminal: on a pipe or file rich would leave an empty line on stderr for it
             with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                          console=Console(stderr=True), transient=True, disable=args.json) as progress:
+                          console=err, transient=True, disable=args.json or not err.is_terminal) as progress:
                 task = progress.add_task("trials", total=total)
                 result = sweeps.run_sweep(fam, args.maps, args.trials, args.seed, args.duration, executor,
                                           on_trial_done=lambda _: progress.advance(task))
