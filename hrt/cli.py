@@ -5,13 +5,15 @@ and ``run(args) -> int``. Those modules import their heavy adapters (zenoh, pyma
 libraries) inside ``run``, so ``hrt --help`` and ``hrt theory`` stay light.
 
 A user's mistake (:class:`hrt.errors.UserInputError`, or a bad flag) prints one line naming the problem and
-exits with code 2, without a traceback.
+exits with code 2, without a traceback. A reader that goes away (``hrt tree | head -1``) ends any command
+quietly with exit code 141, as a shell reports a program killed by SIGPIPE (see :func:`main`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Sequence
 
@@ -33,6 +35,34 @@ COMMANDS: dict[str, str] = {
     "log": "hrt.commands.log",
     "schema": "hrt.commands.schema",
 }
+
+
+BROKEN_PIPE = 141  # exit code when stdout's reader has gone (128 + SIGPIPE)
+
+
+def _closed_pipe_reaches_main() -> None:
+    """rich ends the process itself on a closed stdout (``Console.on_broken_pipe``: stdout to /dev/null and
+    exit code 1, its documented point to override); make its consoles raise BrokenPipeError instead, so that
+    :func:`main` ends every command, rich or print, the same way."""
+    try:
+        from rich.console import Console
+    except ImportError:  # no rich, no rich consoles
+        return
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True
+        raise BrokenPipeError
+
+    Console.on_broken_pipe = on_broken_pipe  # type: ignore[method-assign]
+
+
+def _stdout_to_devnull() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (AttributeError, OSError, ValueError):  # stdout is no file (a test's capture): nothing to redirect
+        pass
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -60,8 +90,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    _closed_pipe_reaches_main()
     try:
-        return int(args._run(args) or 0)
+        code = int(args._run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit where it cannot be caught
+        return code
+    except BrokenPipeError:
+        # The reader of stdout is gone (`hrt tree | head -1`): nothing is left to say and no one to say it to.
+        # Point stdout at /dev/null so Python's own flush at exit cannot raise again, and exit 141 (128 +
+        # SIGPIPE), what the shell reports for `seq 9 | head -1` under `set -o pipefail`. Not 1: for
+        # `hrt run-mission` 1 means an assertion failed, and a closed pipe says nothing about the mission.
+        _stdout_to_devnull()
+        return BROKEN_PIPE
     except UserInputError as exc:
         print(f"hrt {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -79,3 +79,20 @@ def test_a_successful_experiment_writes_nothing_on_stderr(capsys):
     assert main(["experiment", "--scenario", "6C", "--trials", "1", "--duration", "5", "--workers", "1"]) == 0
     captured = capsys.readouterr()
     assert captured.err == "" and "6C" in captured.out
+
+
+@pytest.mark.parametrize("command", [["tree"], ["schema", "--all"], ["theory", "--samples", "10"]])
+def test_a_closed_stdout_ends_any_command_quietly_with_141(command):
+    # print (tree, schema) and rich (theory) alike: the reader has gone before the command writes a byte
+    import os
+    import subprocess
+    import sys
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        run = subprocess.run([sys.executable, "-m", "hrt.cli", *command], stdout=write_end, stderr=subprocess.PIPE,
+                             text=True, timeout=120)
+    finally:
+        os.close(write_end)
+    assert (run.returncode, run.stderr) == (141, "")
