@@ -1,10 +1,18 @@
-"""Where the commands write: the ``--out`` folder of ``hrt experiment``, ``hrt sweep`` and ``hrt run-mission``.
+"""Where the commands write: the ``--out`` folder of ``hrt experiment``, ``hrt sweep`` and ``hrt run-mission``,
+and the rich tables they print on stdout.
 
 :func:`out_folder` makes that folder *before* the command runs, so that a run of minutes never ends in a
 traceback because the folder cannot be made (a parent is a plain file, a read-only or virtual file system): a
 folder that cannot be made is a :class:`hrt.errors.UserInputError` naming it and why, at once. If the command
 then fails (a bad scenario found later, an interrupt), the folders it made and left empty are removed again,
 so a failed command leaves nothing behind.
+
+:func:`print_table` prints a table with no cell cut short ("59.5±1…"): rich shrinks a table to the console's
+width and ends what no longer fits with an ellipsis, and off a terminal (a file, a pipe) it takes that width
+to be 80 columns. Off a terminal the table is printed at its natural width instead, however wide, so every
+number stands whole on its line; on a terminal a cell too wide folds onto the next line. :func:`stdout_console`
+is the console those tables go to: off a terminal 130 columns wide (unless ``COLUMNS`` says otherwise), the
+width at which the commands' plain lines read well in a file.
 """
 
 from __future__ import annotations
@@ -15,6 +23,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from hrt.errors import UserInputError
+
+FILE_WIDTH = 130  # columns of a console off a terminal, for the lines around the tables
 
 
 def _missing_folders(path: Path) -> list[Path]:
@@ -62,3 +72,33 @@ def out_folder(path: Path | None) -> Iterator[Path | None]:
             except OSError:
                 break
         raise
+
+
+def stdout_console():
+    """A rich console on stdout: the terminal's width on a terminal, else ``COLUMNS`` or :data:`FILE_WIDTH`."""
+    from rich.console import Console
+
+    console = Console()
+    if not console.is_terminal and not os.environ.get("COLUMNS", "").isdigit():
+        console = Console(width=FILE_WIDTH)
+    return console
+
+
+def print_table(console, table) -> None:
+    """Print a rich ``table`` on ``console`` with every cell whole: off a terminal at the table's natural width
+    when that is wider than the console; on a terminal with cells that fold rather than end in an ellipsis."""
+    if console.is_terminal:
+        for column in table.columns:
+            if column.overflow == "ellipsis":
+                column.overflow = "fold"
+        console.print(table)
+        return
+    from rich.measure import Measurement
+
+    natural = Measurement.get(console, console.options.update_width(1_000_000), table).maximum
+    width = console.width  # print(width=...) can only narrow a console: widen it for this table
+    console.width = max(width, natural)
+    try:
+        console.print(table)
+    finally:
+        console.width = width

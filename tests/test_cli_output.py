@@ -96,3 +96,57 @@ def test_a_closed_stdout_ends_any_command_quietly_with_141(command):
     finally:
         os.close(write_end)
     assert (run.returncode, run.stderr) == (141, "")
+
+
+def test_the_experiment_table_in_a_narrow_file_cuts_no_number(tmp_path, monkeypatch, capsys):
+    # a 40-column console that is not a terminal: rich alone would shrink the table to 40 and end cells in "…"
+    import json
+    import statistics
+    import tomllib
+    from importlib import resources
+
+    monkeypatch.setenv("COLUMNS", "40")
+    out = tmp_path / "out"
+    assert main(["experiment", "--scenario", "6C", "3C3O-C", "--trials", "2", "--seed", "7", "--duration", "60",
+                 "--workers", "1", "--no-figure", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "…" not in text
+    published = tomllib.loads((resources.files("hrt") / "data" / "reference" / "paper_results.toml").read_text())
+    trials = json.loads((out / "results.json").read_text())["trial_results"]
+    expected = []
+    for name in ("6C", "3C3O-C"):
+        mine = [t for t in trials if t["scenario"] == name]
+        rescued = [t["rescued"] for t in mine]
+        expected.append(f"{statistics.mean(rescued):.1f}±{statistics.stdev(rescued):.1f}")
+        per = [t["energy_per_rescued"] for t in mine if t["rescued"] > 0]
+        if len(per) == len(mine):
+            expected.append(f"{statistics.mean(per):.1f}±{statistics.stdev(per):.1f}")
+        if sum(rescued):
+            expected.append(f"{sum(t['energy_percent'] for t in mine) / sum(rescued):.1f}")
+        expected.append(f"{statistics.mean(t['recharges'] for t in mine):.1f}")
+        expected.append(f"{statistics.mean(t['collisions_avoided'] for t in mine):.1f}")
+        for metric in ("rescued", "energy_per_rescued"):
+            theirs = published["scenarios"][name][metric]
+            expected.append(f"{statistics.mean(theirs):.1f}±{statistics.stdev(theirs):.1f}")
+    rows = [line for line in text.splitlines() if line.startswith("│ 6C ") or line.startswith("│ 3C3O-C ")]
+    assert len(rows) == 2  # each scenario's results on one line of the table
+    cells = {cell.strip() for row in rows for cell in row.split("│")}
+    assert set(expected) <= cells, sorted(set(expected) - cells)
+
+
+def test_a_table_on_a_terminal_folds_a_cell_instead_of_cutting_it():
+    import io
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from hrt.output import print_table
+
+    table = Table()
+    table.add_column("rescued", justify="right")
+    table.add_row("101.25±13.75")
+    screen = io.StringIO()
+    print_table(Console(file=screen, width=12, force_terminal=True, color_system=None), table)
+    text = screen.getvalue()
+    assert "…" not in text
+    assert "".join(line.strip("│ ") for line in text.splitlines() if line.startswith("│")) == "101.25±13.75"

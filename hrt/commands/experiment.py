@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.experiment import run_experiment
-    from hrt.output import out_folder
+    from hrt.output import out_folder, print_table, stdout_console
     from hrt.scenario import PAPER_SCENARIOS, load_scenario
 
     if args.trials < 1:
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(report._json_safe(report.results_document(experiment)), indent=2))
         return 0
 
-    console = Console()
+    console = stdout_console()
     table = Table(title=f"{args.trials} trials per scenario, {scenarios[0].simulation.duration_s:g} s each, seed {args.seed}")
     table.caption = ("mean ± standard deviation; energy in % of one battery; paper: the authors' published trials; "
                      "energy/rescued is the mean over the trials that rescued someone (how many, when not all), "
@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         row.append(f"{experiment.summary(scenario.name, 'recharges').mean:.1f}")
         row.append(f"{experiment.summary(scenario.name, 'collisions_avoided').mean:.1f}")
         table.add_row(*row)
-    console.print(table)
+    print_table(console, table)
     if any(s.simulation.duration_s != 300.0 for s in scenarios):
         console.print("note: the published trials are 300 s missions; these are not, so compare orderings, not counts")
     ratios = report.ratio_rows(experiment)
@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             ratio_table.add_column(column, justify="right" if column in ("ours", "published") else "left")
         for metric, pair, ours, theirs in ratios:
             ratio_table.add_row(SHORT[metric], pair, f"{ours:.2f}", "-" if theirs is None else f"{theirs:.2f}")
-        console.print(ratio_table)
+        print_table(console, ratio_table)
     for ordering in report.orderings(experiment):
         console.print(str(ordering))
     steadiest = report.smallest_spread(experiment, "rescued")

@@ -16,11 +16,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import msgspec
-    from rich.console import Console
     from rich.table import Table
 
     from hrt.errors import UserInputError
     from hrt.mission_log import read_log, summarise
+    from hrt.output import print_table, stdout_console
 
     if not args.file.is_file():
         raise UserInputError(f"no log file {str(args.file)!r}")
@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(msgspec.json.format(msgspec.json.encode(summary)).decode())
         return 0
-    console = Console()
+    console = stdout_console()
     console.print(f"[bold]{args.file}[/bold]: {summary.events} events from {summary.first_s:.1f} s to "
                   f"{summary.last_s:.1f} s, {summary.rescued} rescued"
                   + (f"; {len(summary.bad_lines)} unreadable line(s): {summary.bad_lines}" if summary.bad_lines else ""))
@@ -40,13 +40,13 @@ def run(args: argparse.Namespace) -> int:
     types.add_column("count", justify="right")
     for name, count in summary.by_type.items():
         types.add_row(name, str(count))
-    console.print(types)
+    print_table(console, types)
     robots = Table(title="per robot")
     for column in ("robot", "picked up", "rescued"):
         robots.add_column(column, justify="left" if column == "robot" else "right")
     for robot in summary.robots:
         robots.add_row(robot, str(summary.picked_up_by.get(robot, 0)), str(summary.rescued_by.get(robot, 0)))
-    console.print(robots)
+    print_table(console, robots)
     if summary.people:
         console.print("people: " + ", ".join(summary.people))
     return 0

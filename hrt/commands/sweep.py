@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.mapfamily import PARAMETERS, family
-    from hrt.output import out_folder
+    from hrt.output import out_folder, print_table, stdout_console
 
     if args.workers is not None and args.workers < 1:
         raise UserInputError(f"--workers must be at least 1, got {args.workers}")
@@ -73,9 +73,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(doc, indent=2))
         return 0
 
-    console = Console()
-    if not console.is_terminal:
-        console = Console(width=130)
+    console = stdout_console()
     table = Table(title=f"family {fam.name}: {args.maps} maps x {args.trials} trials x {result.duration_s:g} s, "
                         f"seed {args.seed}: on how many maps each claim of the paper holds")
     for column in ("claim", "holds on", "fraction", "95 % interval", "median margin"):
@@ -90,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     f = result.all_hold()
     table.add_row("all three", f"{f.k}/{f.n}", f"{100 * f.value:.0f} %", f"{100 * f.low:.0f}-{100 * f.high:.0f} %", "")
     table.caption = "margin: log ratio of the claim's closest pair (> 0: holds; 0.1 is about 10 %)"
-    console.print(table)
+    print_table(console, table)
     dep = Table(title="how each claim's margin goes with each drawn parameter (Spearman's rank correlation over the maps)")
     dep.add_column("claim")
     for parameter in PARAMETERS:
@@ -98,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     for claim in CLAIMS:
         cells = [result.dependence(claim, p) for p in PARAMETERS]
         dep.add_row(claim, *(f"{c:+.2f}" if math.isfinite(c) else "-" for c in cells))
-    console.print(dep)
+    print_table(console, dep)
     if args.out is not None:
         console.print(f"wrote {args.out / 'sweep.json'}, {args.out / 'sweep.csv'}"
                       + ("" if args.no_figure else f", {args.out / 'sweep.png'}"))

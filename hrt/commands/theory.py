@@ -408,12 +408,11 @@ def _value(value: Any) -> str:
 
 
 def _render(report: TheoryReport) -> None:
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
-    if not console.is_terminal:  # piped or in CI: rich would assume 80 columns and wrap every table
-        console = Console(width=130)
+    from hrt.output import print_table, stdout_console
+
+    console = stdout_console()  # piped or in CI: 130 columns, not rich's 80; no table cut (hrt.output)
     p = report.profile
     console.print(f"[bold]hrt theory[/bold] — profile [cyan]{p.source}[/cyan], 3m = {p.team_size} robots per team, "
                   f"t_n = {_g(p.mission['t_n_s'])} s; labels are the paper's LaTeX labels (docs/theory.md)")
@@ -429,7 +428,7 @@ def _render(report: TheoryReport) -> None:
         members = " ".join(f"{n}{kind[0]}" for kind, n in row.members.items())
         table.add_row(row.label, members, _g(row.lam_s), _g(row.encounters_per_leg, 3), _g(row.rounds_paper),
                       _g(row.rounds_renewal), _g(row.utility), _g(row.energy_j / 1000))
-    console.print(table)
+    print_table(console, table)
 
     table = Table(title=f"Comparisons (closed forms with the paper's assumptions, k = {_g(p.k)}"
                         f"{'' if p.assume_holds else ', label assume does not hold on this profile'})")
@@ -438,7 +437,7 @@ def _render(report: TheoryReport) -> None:
     for row in report.comparisons:
         holds = "" if row.paper_claim == "" else f"{_yes(row.claim_holds_closed_form)} / {_yes(row.claim_holds_full_model)}"
         table.add_row(row.label, row.compares, _value(row.closed_form), _value(row.full_model), row.paper_claim, holds)
-    console.print(table)
+    print_table(console, table)
 
     comp = report.composition
     need = ", ".join(f"{name} >= {_g(v)}" for name, v in comp.requirement.items()) or "none"
@@ -448,7 +447,7 @@ def _render(report: TheoryReport) -> None:
     for rank, row in enumerate(comp.candidates[:8], start=1):
         table.add_row(str(rank), str(row.carriers), str(row.suppliers), str(row.observers), _g(row.lam_s),
                       _g(row.rounds), _g(row.utility), _g(row.energy_j / 1000), _yes(row.feasible))
-    console.print(table)
+    print_table(console, table)
     if comp.best is None:
         console.print("[red]no composition meets TC[/red]")
     else:
@@ -480,7 +479,7 @@ def _render(report: TheoryReport) -> None:
                           _g(row.recharges.paper), _g(row.energy_j.mc / 1000), _g(row.energy_j.paper / 1000),
                           _pm(row.energy_paper_accounting_j.mc / 1000, row.energy_paper_accounting_j.ci_high / 1000),
                           _g(row.energy_paper_accounting_j.paper / 1000))
-        console.print(table)
+        print_table(console, table)
     table = Table(title=f"Monte Carlo of the teams: {mc.samples} missions each, seed {mc.seed}, mean ± 95 % CI",
                   caption="MC energy charges e_t and obstacles every round; the paper's formula charges them once")
     for name in ("team", "rounds MC", "paper", "renewal", "Wald–Lorden bounds", "E[U] MC", "paper", "E[E] MC kJ", "paper kJ"):
@@ -490,7 +489,7 @@ def _render(report: TheoryReport) -> None:
         table.add_row(row.label, _pm(rr.mc, rr.ci_high), _g(rr.paper), _g(rr.renewal),
                       f"{_g(rr.renewal_low)} – {_g(rr.renewal_high)}", _pm(row.utility.mc, row.utility.ci_high),
                       _g(row.utility.paper), _g(row.energy_j.mc / 1000), _g(row.energy_j.paper / 1000))
-    console.print(table)
+    print_table(console, table)
 
     table = Table(title=f"Rounds in t_n = {_g(mc.sweep_t_n_s)} s with T exactly Poisson(λ): paper t_n(1-e^-λ)/λ, renewal t_n/(λ+1)")
     for name in ("λ s", "MC", "paper", "renewal", "Wald–Lorden bounds", "paper off by", "MC meets renewal"):
@@ -499,7 +498,7 @@ def _render(report: TheoryReport) -> None:
         off = "n/a" if rr.paper_error is None else f"{100 * rr.paper_error:+.1f} %"
         table.add_row(_g(rr.lam_s), _pm(rr.mc, rr.ci_high, 6), _g(rr.paper, 6), _g(rr.renewal, 6),
                       f"{_g(rr.renewal_low, 6)} – {_g(rr.renewal_high, 6)}", off, _yes(rr.agrees_with_renewal))
-    console.print(table)
+    print_table(console, table)
 
 
 def _pm(mean: float, ci_high: float, digits: int = 4) -> str:
