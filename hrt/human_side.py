@@ -92,7 +92,7 @@ class HumanSide:
         self.triggers: list[str] = []
         self.danger: set[str] = set()
         self.zones = {z.name: z.rect for z in scenario.zones}
-        self._walks = list(scenario.walks)
+        self._walks = sorted(scenario.walks, key=lambda w: w.at_s)  # stable: walks at one time in file order
         self._scripted = sorted(enumerate(scenario.requests), key=lambda kr: kr[1].at_s)
 
     # -- what falls due, what people do ------------------------------------------------------------------

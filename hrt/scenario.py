@@ -301,7 +301,7 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
         humans=data.humans,
         human_safety=data.human_safety,
         zones=data.zones,
-        walks=tuple(sorted(data.walks, key=lambda w: w.at_s)),
+        walks=tuple(data.walks),  # in the file's order, as requests and faults: errors name the file's index
         requests=data.requests,
         faults=data.faults,
         assertions=data.assertions,

@@ -157,6 +157,29 @@ def test_a_bad_mission_file_is_refused_with_one_line_naming_it(table, message):
     assert message in str(info.value) and "\n" not in str(info.value)
 
 
+@pytest.mark.parametrize("table, good, bad, message", [
+    ("walks", 'at_s = 50.0\nhuman = "medic1"\nx_m = 1.0\ny_m = 21.0', 'at_s = 10.0\nhuman = "medic1"\nx_m = 1000.0\ny_m = 0.0',
+     "walks[1]: (1000, 0) is outside the mission area"),
+    ("requests", 'at_s = 50.0\nhuman = "medic1"\nkind = "escort"', 'at_s = 10.0\nhuman = "ghost"\nkind = "escort"',
+     "requests[1]: unknown person 'ghost'"),
+    ("commands", 'at_s = 50.0\nverb = "pause"\ntarget = "c000"', 'at_s = 10.0\nverb = "pause"\ntarget = "c007"',
+     "commands[1]: unknown target 'c007'"),
+])
+def test_a_bad_entry_is_named_by_its_index_in_the_file_not_in_time_order(table, good, bad, message):
+    # the bad entry is second in the file but first in time
+    with pytest.raises(UserInputError) as info:
+        parse_scenario(BASE + f"[[{table}]]\n{good}\n[[{table}]]\n{bad}\n", "bad.toml")
+    assert message in str(info.value)
+
+
+def test_walks_are_played_in_time_order_whatever_their_order_in_the_file():
+    text = BASE + "".join(f'[[walks]]\nat_s = {t}\nhuman = "medic1"\nx_m = {x}\ny_m = 20.0\n' for t, x in ((20.0, 4.0), (5.0, 2.0)))
+    trial = Trial(parse_scenario(text, "walks.toml").with_duration(30.0), 0)
+    trial.run()
+    walked = [(e.stamp_s, e.detail) for e in trial.session.log if e.event == "walk"]
+    assert walked == [(5.0, "walks to (2, 20)"), (20.0, "walks to (4, 20)")]
+
+
 def test_a_bad_mission_file_exits_2_with_one_line(tmp_path, capsys):
     path = tmp_path / "bad.toml"
     path.write_text(BASE + '[[requests]]\nat_s = 5.0\nhuman = "nobody"\nkind = "escort"\n')
