@@ -405,6 +405,8 @@ class TreeSnapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 RequestKind = Literal["supplies", "carry", "scout", "escort"]
 REQUEST_KINDS: tuple[str, ...] = ("supplies", "carry", "scout", "escort")
+# the kind of request each optional field of HumanRequest belongs to (the console's options: duration for duration_s)
+REQUEST_FIELD_KIND: dict[str, str] = {"victim": "carry", "zone": "scout", "units": "supplies", "duration_s": "escort"}
 
 
 class HumanRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):

@@ -24,6 +24,8 @@ Beside operator commands (``[[commands]]``, :mod:`hrt.scenario`), a scenario may
     at_s = 60.0
     robot = "c001"
     kind = "fail"                  # fail (for good), drain (battery to energy_fraction), link (down for duration_s)
+    # drain needs energy_fraction (0..1: what is left of a full battery; no default);
+    # link without duration_s is down for the rest of the mission
 
     [[assertions]]                 # checked when the mission ends; a failed one makes `hrt run-mission` exit 1
     kind = "rescued_at_least"      # count
@@ -41,9 +43,13 @@ Beside operator commands (``[[commands]]``, :mod:`hrt.scenario`), a scenario may
     kind = "requests_served"       # every request served within within_s of being made
     within_s = 120.0
 
-Every table is checked when the file is read (:func:`check_script`): a time below zero, an unknown person, robot,
-zone or victim, a request no robot of the team could serve (supplies without a supplier), or a malformed
-assertion is a :class:`hrt.errors.UserInputError` naming the entry.
+Every table is checked when the file is read (:func:`hrt.scenario.check_script`): a time below zero or not before
+the end of the mission (the map's ``simulation.duration_s``), an unknown person, robot, zone or victim, a place
+outside the mission area, a request no robot of the team could serve (supplies without a supplier), a field of
+another kind of request or fault (``zone`` on a supplies request, ``duration_s`` on a drain), a drain without
+``energy_fraction``, or a malformed assertion is a :class:`hrt.errors.UserInputError` naming the entry. Times
+are checked against the file's own duration: ``--duration`` may then shorten a run, and what falls after its
+end is not played.
 """
 
 from __future__ import annotations
@@ -96,8 +102,19 @@ class ScriptedFault(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     at_s: NonNegative
     robot: str
     kind: Literal["fail", "drain", "link"]
-    energy_fraction: Fraction = 0.1  # drain: the battery is left at this
-    duration_s: Positive | None = None  # link: down for this long (none: for good)
+    energy_fraction: Fraction | None = None  # drain (required): the battery is left at this part of a full one
+    duration_s: Positive | None = None  # link: down for this long (none: for the rest of the mission)
+
+
+FAULT_FIELD_KIND: dict[str, str] = {"energy_fraction": "drain", "duration_s": "link"}
+
+
+def option_refusal(field_name: str, kind: str, kinds: dict[str, str]) -> str:
+    """Why an optional field cannot be given to an entry of ``kind`` ("" when it can): ``kinds`` names the kind
+    each field belongs to (:data:`hrt.messages.REQUEST_FIELD_KIND`, :data:`FAULT_FIELD_KIND`); the wording is
+    the console's for a request option of another kind."""
+    owner = kinds.get(field_name)
+    return "" if owner is None or owner == kind else f"{field_name} goes with {owner}, not {kind}"
 
 
 class RescuedAtLeast(msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="kind", tag="rescued_at_least"):

@@ -41,6 +41,19 @@ def targets(command: Command, robot_id: str, kind: str) -> bool:
     return command.target in (robot_id, kind, "all")
 
 
+def goto_refusal(x_m: float | None, y_m: float | None, area) -> str:
+    """Why a goto to (``x_m``, ``y_m``) cannot be obeyed in the mission ``area`` (a :class:`hrt.world.Rect`), ""
+    when it can: what a robot answers a live goto, and what a scenario's ``[[commands]]`` goto is refused with."""
+    if x_m is None or y_m is None:
+        return "goto needs x_m and y_m"
+    if not (math.isfinite(x_m) and math.isfinite(y_m)):
+        return f"goto target ({x_m}, {y_m}) is not finite"
+    if not area.contains(x_m, y_m):
+        return (f"goto target ({x_m:g}, {y_m:g}) is outside the mission area "
+                f"x {area.x_min_m:g}..{area.x_max_m:g}, y {area.y_min_m:g}..{area.y_max_m:g}")
+    return ""
+
+
 @dataclass
 class OperatorOrders:
     """One robot's current operator order and the acks it owes."""
@@ -100,14 +113,7 @@ class OperatorOrders:
         if verb == "release" and self.mode != ESTOP:
             return "not estopped: nothing to release"
         if verb == "goto":
-            if command.x_m is None or command.y_m is None:
-                return "goto needs x_m and y_m"
-            if not (math.isfinite(command.x_m) and math.isfinite(command.y_m)):
-                return f"goto target ({command.x_m}, {command.y_m}) is not finite"
-            if not constants.area.contains(command.x_m, command.y_m):
-                a = constants.area
-                return (f"goto target ({command.x_m:g}, {command.y_m:g}) is outside the mission area "
-                        f"x {a.x_min_m:g}..{a.x_max_m:g}, y {a.y_min_m:g}..{a.y_max_m:g}")
+            return goto_refusal(command.x_m, command.y_m, constants.area)
         return ""
 
     def finish(self, stamp_s: float) -> None:

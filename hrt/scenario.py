@@ -59,8 +59,10 @@ from hrt.errors import UserInputError
 from hrt.humans import HumanSafetyRule, HumanSpec
 from hrt.keys import check_chunk
 from hrt.kinematics import KindSpec
-from hrt.messages import Verb
-from hrt.mission_script import Assertion, Paused, ScriptedFault, ScriptedRequest, ScriptedWalk, Zone
+from hrt.messages import REQUEST_FIELD_KIND, Verb
+from hrt.mission_script import (FAULT_FIELD_KIND, Assertion, Paused, ScriptedFault, ScriptedRequest, ScriptedWalk, Zone,
+                                option_refusal)
+from hrt.operator import goto_refusal
 from hrt.world import WorldSpec, berth_positions
 
 Positive = Annotated[float, msgspec.Meta(gt=0, le=1e12)]
@@ -270,7 +272,8 @@ def _load_part(ref: str | dict[str, Any], folder: str, kind: type, base: Path | 
 
 
 def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
-    data = _convert(_read_toml(text, where), ScenarioFile, where)
+    raw = _read_toml(text, where)
+    data = _convert(raw, ScenarioFile, where)
     map_name, map_file = _load_part(data.map, "maps", MapFile, base, where)
     robots_name, robots = _load_part(data.robots, "robots", RobotsFile, base, where)
     team: dict[RobotKind, int] = {}
@@ -313,10 +316,18 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
         if command.target not in names:
             raise UserInputError(f"{where}: commands[{k}]: unknown target {command.target!r} "
                                  f"(a robot id of this team such as {scenario.roster()[0][0]!r}, a kind, or 'all')")
-        if command.verb == "goto" and (command.x_m is None or command.y_m is None):
-            raise UserInputError(f"{where}: commands[{k}]: goto needs x_m and y_m")
+        if command.verb == "goto":
+            reason = goto_refusal(command.x_m, command.y_m, scenario.world.area)
+            if reason:
+                raise UserInputError(f"{where}: commands[{k}]: {reason}")
+        _check_before_end("commands", k, command.at_s, scenario, where)
     check_world(scenario.world, where)
     check_simulation(scenario.simulation, where)
+    for k, request in enumerate(raw.get("requests", ())):  # what was given, not what the defaults filled in
+        for field_name in request:
+            reason = option_refusal(field_name, request["kind"], REQUEST_FIELD_KIND)
+            if reason:
+                raise UserInputError(f"{where}: requests[{k}] ({request['kind']} for {request['human']}): {reason}")
     check_script(scenario, where)
     for place_name in ("shelter", "charger"):
         place = getattr(scenario.world, place_name)
@@ -337,6 +348,14 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
 
 def _inside(area, x_m: float, y_m: float) -> bool:
     return area.x_min_m <= x_m <= area.x_max_m and area.y_min_m <= y_m <= area.y_max_m
+
+
+def _check_before_end(table: str, k: int, at_s: float, scenario: Scenario, where: str) -> None:
+    """An entry at or after the end of the mission would never happen: refused, naming the mission's duration."""
+    end_s = scenario.simulation.duration_s
+    if at_s >= end_s:
+        raise UserInputError(f"{where}: {table}[{k}]: at_s = {at_s:g} s is not before the end of the mission "
+                             f"(it lasts {end_s:g} s: simulation.duration_s)")
 
 
 def check_script(scenario: Scenario, where: str) -> None:
@@ -373,15 +392,24 @@ def check_script(scenario: Scenario, where: str) -> None:
         person("walks", k, walk.human)
         if not _inside(world.area, walk.x_m, walk.y_m):
             raise UserInputError(f"{where}: walks[{k}]: ({walk.x_m:g}, {walk.y_m:g}) is outside the mission area")
+        _check_before_end("walks", k, walk.at_s, scenario, where)
     for k, request in enumerate(scenario.requests):
         person("requests", k, request.human)
         reason = request_refusal(scenario, request.kind, request.victim, request.zone)
         if reason:
             raise UserInputError(f"{where}: requests[{k}] ({request.kind} for {request.human}): {reason}")
+        _check_before_end("requests", k, request.at_s, scenario, where)
     for k, fault in enumerate(scenario.faults):
         if fault.robot not in robots:
             raise UserInputError(f"{where}: faults[{k}]: unknown robot {fault.robot!r} (robots of this team: "
                                  f"{', '.join(sorted(robots))})")
+        given = [name for name in FAULT_FIELD_KIND if getattr(fault, name) is not None]
+        for reason in filter(None, (option_refusal(name, fault.kind, FAULT_FIELD_KIND) for name in given)):
+            raise UserInputError(f"{where}: faults[{k}] ({fault.kind} of {fault.robot}): {reason}")
+        if fault.kind == "drain" and fault.energy_fraction is None:
+            raise UserInputError(f"{where}: faults[{k}] ({fault.kind} of {fault.robot}): needs energy_fraction, "
+                                 f"what is left of a full battery (0..1)")
+        _check_before_end("faults", k, fault.at_s, scenario, where)
     for k, assertion in enumerate(scenario.assertions):
         if isinstance(assertion, Paused):
             if assertion.robot not in robots:

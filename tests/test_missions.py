@@ -150,6 +150,30 @@ y_max_m = 70.0
     ('[[assertions]]\nkind = "human_safe"\ndistance_m = 3.0', "Object missing required field `speed_m_s` - at `$.assertions[0]`"),
     ('[[assertions]]\nkind = "paused"\nrobot = "c000"\nat_s = 30.0\nresumed_by_s = 10.0',
      "assertions[0] (paused): resumed_by_s (10) is before at_s (30)"),
+    ('[[commands]]\nat_s = 5.0\nverb = "goto"\ntarget = "c000"\nx_m = 5000.0\ny_m = 0.0',
+     "commands[0]: goto target (5000, 0) is outside the mission area x "),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "supplies"\nzone = "north"',
+     "requests[0] (supplies for medic1): zone goes with scout, not supplies"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "carry"\nzone = "north"',
+     "requests[0] (carry for medic1): zone goes with scout, not carry"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "escort"\nunits = 1',  # given, though the default
+     "requests[0] (escort for medic1): units goes with supplies, not escort"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "scout"\nzone = "north"\nvictim = 3',
+     "requests[0] (scout for medic1): victim goes with carry, not scout"),
+    ('[[requests]]\nat_s = 300.0\nhuman = "medic1"\nkind = "escort"',
+     "requests[0]: at_s = 300 s is not before the end of the mission (it lasts 300 s"),
+    ('[[walks]]\nat_s = 301.0\nhuman = "medic1"\nx_m = 0.0\ny_m = 20.0',
+     "walks[0]: at_s = 301 s is not before the end of the mission (it lasts 300 s"),
+    ('[[faults]]\nat_s = 5000.0\nrobot = "c000"\nkind = "fail"',
+     "faults[0]: at_s = 5000 s is not before the end of the mission (it lasts 300 s"),
+    ('[[commands]]\nat_s = 10.0\nverb = "pause"\ntarget = "c000"\n[[commands]]\nat_s = 900.0\nverb = "resume"\ntarget = "c000"',
+     "commands[1]: at_s = 900 s is not before the end of the mission (it lasts 300 s"),
+    ('[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "drain"',
+     "faults[0] (drain of c000): needs energy_fraction, what is left of a full battery (0..1)"),
+    ('[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "link"\nenergy_fraction = 0.2',
+     "faults[0] (link of c000): energy_fraction goes with drain, not link"),
+    ('[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "fail"\nduration_s = 20.0',
+     "faults[0] (fail of c000): duration_s goes with link, not fail"),
 ])
 def test_a_bad_mission_file_is_refused_with_one_line_naming_it(table, message):
     with pytest.raises(UserInputError) as info:
@@ -178,6 +202,21 @@ def test_walks_are_played_in_time_order_whatever_their_order_in_the_file():
     trial.run()
     walked = [(e.stamp_s, e.detail) for e in trial.session.log if e.event == "walk"]
     assert walked == [(5.0, "walks to (2, 20)"), (20.0, "walks to (4, 20)")]
+
+
+def test_a_scripted_goto_inside_the_area_and_entries_before_the_end_are_accepted():
+    scenario = parse_scenario(BASE + '[[commands]]\nat_s = 5.0\nverb = "goto"\ntarget = "c000"\nx_m = 10.0\ny_m = 10.0\n'
+                              '[[requests]]\nat_s = 299.5\nhuman = "medic1"\nkind = "escort"\nduration_s = 20.0\n', "ok.toml")
+    assert scenario.commands[0].x_m == 10.0 and scenario.requests[0].at_s == 299.5
+
+
+def test_a_link_fault_without_duration_is_down_for_the_rest_of_the_mission():
+    text = BASE + '[[faults]]\nat_s = 5.0\nrobot = "c001"\nkind = "link"\n[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "link"\nduration_s = 10.0\n'
+    trial = Trial(parse_scenario(text, "link.toml").with_duration(40.0), 0)
+    trial.run()
+    ups = [e.robot_id for e in trial.session.log if e.event == "link_up"]
+    assert ups == ["c000"]
+    assert not trial.session.reaches(trial.fleet_index["c001"]) and trial.session.reaches(trial.fleet_index["c000"])
 
 
 def test_a_bad_mission_file_exits_2_with_one_line(tmp_path, capsys):
