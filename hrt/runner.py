@@ -89,6 +89,7 @@ class Trial:
             from hrt.team_session import TeamSession
 
             self.session = TeamSession(self)
+            self.world_port = self.session.logged_rules(self.world_port)  # every applied rule in the mission log
             self.assignment: TeamAssignment = self.session.start_assignment()
         else:
             self.assignment = initial_teams(scenario)

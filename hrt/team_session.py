@@ -20,8 +20,11 @@ in one decision tick (the runner calls it at the start and at the end of :meth:`
 Faults: ``fail`` stops the robot for good (its body in FAULT, its brain no longer ticks; victims on board are left
 where it stopped, waiting again, and everything it owned in its team's market is freed); ``drain`` leaves its
 battery at ``energy_fraction``; ``link`` cuts it off the bus (nothing it publishes goes out, nothing reaches it)
-for ``duration_s``. Every event and every arbiter record is kept in :attr:`TeamSession.log` and
-:attr:`TeamSession.records`.
+for ``duration_s`` (without it, for the rest of the mission). Every event and every arbiter record is kept in
+:attr:`TeamSession.log` and :attr:`TeamSession.records`; the log holds what a live mission's log holds
+(:mod:`hrt.world_service`): besides the people's and the arbiter's events, each rule the world applied
+(``pick_up``, ``supply``, ``drop_off``, ``restock``, ``recharge``: :class:`LoggedRules`) and each robot's answer
+to an operator command (``ack``, count 1 when accepted).
 """
 
 from __future__ import annotations
@@ -36,6 +39,53 @@ from hrt.kinematics import CHARGING, FAULT
 from hrt.messages import MissionEvent, TaskOrder, TeamAssignment
 from hrt.mission_script import Outcome, check, largest_asserted_distance
 from hrt.operator import NONE
+
+
+class LoggedRules:
+    """The trial's World port with each rule it applies put in the session's log, as the world service logs it
+    live: the same events with the same fields (``pick_up`` and ``supply`` with the victim, ``drop_off`` with
+    the victims and how many were rescued, ``restock``, ``recharge``)."""
+
+    def __init__(self, port, emit, clock) -> None:
+        self._port, self._emit, self._clock = port, emit, clock
+        self.constants = port.constants
+
+    def _event(self, event: str, robot_id: str, victims: tuple[int, ...] = (), count: int = 0) -> None:
+        self._emit(MissionEvent(event=event, stamp_s=self._clock.now_s(), robot_id=robot_id, victims=victims,
+                                count=count))
+
+    def sense(self, robot_id: str, xy, range_m: float):
+        return self._port.sense(robot_id, xy, range_m)
+
+    def pick_up(self, robot_id: str, xy, victim: int, load: int, capacity: int):
+        result = self._port.pick_up(robot_id, xy, victim, load, capacity)
+        if result.ok:
+            self._event("pick_up", robot_id, (int(victim),))
+        return result
+
+    def supply(self, robot_id: str, xy, victim: int, resources_left: int):
+        result = self._port.supply(robot_id, xy, victim, resources_left)
+        if result.ok:
+            self._event("supply", robot_id, (int(victim),))
+        return result
+
+    def drop_off(self, robot_id: str, xy, victims: list[int]):
+        result = self._port.drop_off(robot_id, xy, victims)
+        if result.ok:
+            self._event("drop_off", robot_id, tuple(int(v) for v in victims), result.count)
+        return result
+
+    def restock(self, robot_id: str, xy):
+        result = self._port.restock(robot_id, xy)
+        if result.ok:
+            self._event("restock", robot_id)
+        return result
+
+    def may_recharge(self, robot_id: str, xy):
+        result = self._port.may_recharge(robot_id, xy)
+        if result.ok:
+            self._event("recharge", robot_id)
+        return result
 
 
 class LinkBus:
@@ -108,6 +158,18 @@ class TeamSession:
         self.bus.subscribe(keys.ALL_TASKS, self._route_task)
         self.bus.subscribe(keys.ALL_HUMAN_REQUESTS, self.side.on_request)
         self.bus.subscribe(keys.ALL_HUMAN_REPLIES, self.side.on_reply)
+        self.bus.subscribe(keys.ALL_ACKS, self._on_ack)
+
+    def logged_rules(self, port) -> LoggedRules:
+        """``port`` (the trial's World port) with each applied rule in this session's log."""
+        return LoggedRules(port, self.log.append, self.clock)  # the log only: nothing in a trial listens on `log`
+
+    def _on_ack(self, key: str, ack) -> None:
+        # into the log only, as the world service does live (the ack itself is on the bus already)
+        self.log.append(MissionEvent(event="ack", stamp_s=self.clock.now_s(), robot_id=ack.robot_id,
+                                     detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
+                                            + (f": {ack.reason}" if ack.reason else ""),
+                                     count=int(ack.status == "accepted")))
 
     def reaches(self, index: int) -> bool:
         """The robot's radio is up (what reaches the bus reaches it)."""

@@ -90,7 +90,23 @@ def test_a_person_in_danger_is_escorted_before_anything_else(trials):
 def test_operator_pause_and_link_loss_are_seen_in_the_mission(trials):
     s = trials["operator-and-faults"].session
     assert s.modes["c000"][:2] == [(30.0, "paused"), (50.0, "")]
-    assert [e.event for e in s.log if e.robot_id == "c001"] == ["fault", "link_up"]
+    assert [e.event for e in s.log if e.robot_id == "c001" and e.event not in WORLD_EVENTS] == ["fault", "link_up"]
+
+
+WORLD_EVENTS = {"pick_up", "supply", "drop_off", "restock", "recharge", "ack"}  # the world's, as in a live log
+
+
+def test_the_log_holds_every_rule_the_world_applied_and_every_ack(trials):
+    trial = trials["operator-and-faults"]
+    log = trial.session.log
+    assert sum(e.count for e in log if e.event == "drop_off") == trial.result().rescued > 0
+    dropped = [v for e in log if e.event == "drop_off" for v in e.victims]
+    picked = [v for e in log if e.event == "pick_up" for v in e.victims]
+    assert len(set(dropped)) == len(dropped) and set(dropped) <= set(picked)
+    acks = [(e.stamp_s, e.robot_id, e.detail, e.count) for e in log if e.event == "ack"]
+    assert [(a.robot_id, a.command_id, a.verb, a.status) for a in trial.acks] == [
+        (robot, *detail.split(" ")[:3]) for _, robot, detail, _ in acks]
+    assert (30.0, "c000", "script-0 pause accepted by script", 1) in acks
 
 
 def test_the_speed_rule_near_people():
@@ -107,7 +123,25 @@ def test_a_failed_assertion_exits_1_with_the_assertion_and_its_times(tmp_path, c
     assert main(["run-mission", str(path), "--quiet", "--out", str(tmp_path / "out")]) == 1
     out = capsys.readouterr().out
     assert "FAIL c000 paused at 35 s and resumed by 45 s: paused at 35 s, resumed at 50 s" in out
-    assert (tmp_path / "out" / "log.jsonl").read_text().count("hrt.arbiter_record/1") >= 2
+    assert (tmp_path / "out" / "log.jsonl").read_text().count('"event":"arbiter"') >= 2
+
+
+def test_the_log_run_mission_writes_is_read_by_hrt_log(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "out"
+    assert main(["run-mission", str(MISSIONS / "medic.toml"), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    rescued = json.loads((out / "result.json").read_text())["result"]["rescued"]
+    assert main(["log", str(out / "log.jsonl"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["bad_lines"] == [] and summary["rescued"] == rescued > 0
+    assert summary["by_type"]["arbiter"] >= 2 and summary["by_type"]["request"] >= 1
+    assert summary["events"] == len((out / "log.jsonl").read_text().splitlines())
+    # what it printed is that log: each line of the log but the arbiter's, in order
+    lines = [line.split()[2] for line in printed.splitlines()[1:printed.splitlines().index("arbiter:")]]
+    logged = [json.loads(line)["event"] for line in (out / "log.jsonl").read_text().splitlines()]
+    assert lines == [e for e in logged if e != "arbiter"]
 
 
 # -- bad input -------------------------------------------------------------------------------------------------
