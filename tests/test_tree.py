@@ -131,3 +131,20 @@ def test_trees_are_ticked_by_the_runner_not_by_tick_tock(monkeypatch):
     monkeypatch.setattr(py_trees.trees.BehaviourTree, "tick_tock", lambda *a, **k: called.append(1))
     Trial(scenario(duration_s=5.0), seed=0).run()
     assert called == []
+
+
+def test_the_drawing_in_docs_is_what_hrt_tree_prints_and_it_is_ascii(capsys):
+    from pathlib import Path
+
+    from hrt.cli import main
+
+    assert main(["tree"]) == 0
+    printed = capsys.readouterr().out
+    assert main(["tree", "--ascii"]) == 0
+    assert capsys.readouterr().out == printed
+    assert printed.isascii() and "Operator" in printed and "Human request" in printed
+    docs = (Path(__file__).resolve().parent.parent / "docs" / "simulation.md").read_text()
+    section = docs[docs.index("## The brain: the needs tree of Fig. 2"):]
+    start = section.index("```\n") + 4
+    drawing = section[start:section.index("\n```", start)]
+    assert drawing == printed.rstrip("\n")
