@@ -170,3 +170,19 @@ def test_an_unknown_robot_kind_and_a_missing_file(tmp_path, capsys):
     assert "unknown robot kind 'dragon'" in one_error_line(capsys)
     assert main(["experiment", "--scenario", str(tmp_path / "none.toml")]) == 2
     assert "not found" in one_error_line(capsys)
+
+
+def test_the_help_lists_every_packaged_scenario_the_error_knows(capsys, monkeypatch):
+    import re
+    from pathlib import Path
+
+    monkeypatch.setenv("COLUMNS", "400")  # argparse wraps at the width, and may break a name at its hyphen
+    with pytest.raises(SystemExit):
+        main(["experiment", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert main(["experiment", "--scenario", "7X"]) == 2
+    known = re.search(r"known: (.*), or a path", one_error_line(capsys)).group(1).split(", ")
+    files = sorted(p.stem for p in (Path(__file__).resolve().parent.parent / "hrt" / "data" / "scenarios").glob("*.toml"))
+    assert sorted(known) == files and {"authors-6C", "humans-1", "mission"} <= set(files)
+    listed = re.search(r"packaged scenarios \((.*?)\) or \.toml files", help_text).group(1).split(", ")
+    assert sorted(listed) == files

@@ -17,9 +17,11 @@ HELP = "run the rescue experiment (the paper's four scenarios by default) and co
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from hrt.scenario import PAPER_SCENARIOS, packaged_names  # packaged_names: the list an unknown name's error gives
+
     parser.add_argument("--scenario", action="extend", nargs="+", metavar="NAME",
-                        help="packaged scenarios (6C, 6O, 3C3O-NC, 3C3O-C, default, large) or .toml files "
-                             "(default: the paper's four)")
+                        help=f"packaged scenarios ({', '.join(packaged_names('scenarios'))}) or .toml files "
+                             f"(default: the paper's four: {', '.join(PAPER_SCENARIOS)})")
     parser.add_argument("--trials", type=int, default=10, help="trials per scenario (default 10, as the paper)")
     parser.add_argument("--seed", type=int, default=0, help="seed of trial 0; trial k uses seed + k (default 0)")
     parser.add_argument("--out", type=Path, default=None, help="directory for results.json, results.csv, figure.png")
