@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields
 from enum import StrEnum
 from typing import Any, Mapping
 
-from hrt.errors import UserInputError
+from hrt.errors import UserInputError, as_toml
 
 
 class RobotKind(StrEnum):
@@ -89,7 +89,7 @@ def capability_from_table(table: Mapping[str, Any], where: str) -> Capability:
             raise UserInputError(f"{where}.{name}: missing field")
         value = table[name]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise UserInputError(f"{where}.{name}: expected a number, got {value!r}")
+            raise UserInputError(f"{where}.{name}: expected a number, got {as_toml(value)}")
         value = float(value)
         if not math.isfinite(value):
             raise UserInputError(f"{where}.{name}: must be finite, got {value}")

@@ -31,7 +31,7 @@ from hrt.capabilities import (
     check_dominance,
     parse_kind,
 )
-from hrt.errors import UserInputError
+from hrt.errors import UserInputError, as_toml
 from hrt.theory import MAX_TEAM_SIZE, Endurance, Mission, expected_round_time
 
 PAPER_KINDS = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
@@ -80,13 +80,13 @@ class Profile:
 
 def _number(value: Any, where: str, *, positive: bool = False, whole: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise UserInputError(f"{where}: expected a number, got {value!r}")
+        raise UserInputError(f"{where}: expected a number, got {as_toml(value)}")
     if not math.isfinite(value):
         raise UserInputError(f"{where}: must be finite, got {value}")
     if abs(value) > MAX_MAGNITUDE:
         raise UserInputError(f"{where}: must be at most {MAX_MAGNITUDE:g}, got {value:g}")
     if whole and not (isinstance(value, int) or float(value).is_integer()):
-        raise UserInputError(f"{where}: expected a whole number, got {value!r}")
+        raise UserInputError(f"{where}: expected a whole number, got {as_toml(value)}")
     if positive and value <= 0:
         raise UserInputError(f"{where}: must be > 0, got {value:g}")
     if value < 0:
@@ -102,7 +102,7 @@ def _table(data: Mapping[str, Any], key: str, where: str, *, required: bool = Tr
         return {}
     value = data[key]
     if not isinstance(value, Mapping):
-        raise UserInputError(f"{name}: expected a table, got {value!r}")
+        raise UserInputError(f"{name}: expected a table, got {as_toml(value)}")
     return value
 
 

@@ -61,8 +61,9 @@ def test_resources_and_capacity_may_be_zero_but_not_negative(field):
     assert str(info.value) == f"r.{field}: must be >= 0, got -1"
 
 
-@pytest.mark.parametrize("value, shown", [("fast", "'fast'"), (True, "True"), ([1], "[1]"), (None, "None")])
-def test_a_value_that_is_not_a_number_is_named(value, shown):
+@pytest.mark.parametrize("value, shown", [("fast", '"fast"'), (True, "true"), (False, "false"), ([1, True], "[1, true]"),
+                                          ({"a": "b"}, '{a = "b"}'), (None, "None")])
+def test_a_value_that_is_not_a_number_is_named_as_toml_spells_it(value, shown):
     with pytest.raises(UserInputError) as info:
         capability_from_table({**GOOD, "speed_m_s": value}, "r")
     assert str(info.value) == f"r.speed_m_s: expected a number, got {shown}"

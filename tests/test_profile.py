@@ -166,10 +166,10 @@ def test_a_kind_that_does_not_belong_to_a_combination_is_refused():
     "path, value, expected",
     [
         ("mission__n_obstacles", 2.5, "mission.n_obstacles: expected a whole number, got 2.5"),
-        ("teams__m", "two", "teams.m: expected a number, got 'two'"),
-        ("mission__t_n_s", True, "mission.t_n_s: expected a number, got True"),
+        ("teams__m", "two", "teams.m: expected a number, got \"two\""),
+        ("mission__t_n_s", True, "mission.t_n_s: expected a number, got true"),
         ("mission__t_n_s", float("inf"), "mission.t_n_s: must be finite, got inf"),
-        ("robots__carrier__capacity", "lots", "robots.carrier.capacity: expected a number, got 'lots'"),
+        ("robots__carrier__capacity", "lots", "robots.carrier.capacity: expected a number, got \"lots\""),
         ("mission", 3, "mission: expected a table, got 3"),
         ("dominance__approx", 0.5, "dominance.approx: must be >= 1, got 0.5"),
         ("requirement__capacity", -1, "requirement.capacity: must be >= 0, got -1"),
