@@ -52,3 +52,19 @@ def test_a_missing_or_empty_log_is_one_line_and_exit_2(tmp_path):
     for out, what in ((missing, "no log file"), (blank, "holds no mission event")):
         assert out.returncode == 2 and what in out.stderr
         assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+
+
+def test_the_unreadable_lines_are_named_on_the_summary_line_however_narrow(tmp_path):
+    import os
+
+    path = tmp_path / "torn [1].log"  # a "[" in the name is not markup either
+    write(path, [MissionEvent(event="mission_start", stamp_s=0.0), MissionEvent(event="pick_up", stamp_s=1.0,
+                                                                              robot_id="c000", victims=(3,))])
+    with open(path, "ab") as f:
+        f.write(b"{not json\n")  # line 3
+        f.write(b'{"event": "drop_off"}\n')  # line 4: JSON, but not an event (no stamp_s)
+    out = subprocess.run([sys.executable, "-m", "hrt.cli", "log", str(path)], capture_output=True, text=True,
+                         timeout=60, env={**os.environ, "COLUMNS": "40"})
+    assert out.returncode == 0, out.stderr
+    first = out.stdout.splitlines()[0]
+    assert first.startswith(f"{path}: 2 events") and first.endswith("; 2 lines are not mission events: 3, 4")

@@ -16,6 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import msgspec
+    from rich.markup import escape
     from rich.table import Table
 
     from hrt.errors import UserInputError
@@ -32,9 +33,10 @@ def run(args: argparse.Namespace) -> int:
         print(msgspec.json.format(msgspec.json.encode(summary)).decode())
         return 0
     console = stdout_console()
-    console.print(f"[bold]{args.file}[/bold]: {summary.events} events from {summary.first_s:.1f} s to "
-                  f"{summary.last_s:.1f} s, {summary.rescued} rescued"
-                  + (f"; {len(summary.bad_lines)} unreadable line(s): {summary.bad_lines}" if summary.bad_lines else ""))
+    # one line however long (soft_wrap: rich would break it, and a list of bad lines wrapped onto the next line
+    # read as none), the file's name escaped (a "[" in it is not markup)
+    console.print(f"[bold]{escape(str(args.file))}[/bold]: {summary.events} events from {summary.first_s:.1f} s to "
+                  f"{summary.last_s:.1f} s, {summary.rescued} rescued" + _unreadable(summary.bad_lines), soft_wrap=True)
     types = Table(title="events by type")
     types.add_column("event")
     types.add_column("count", justify="right")
@@ -50,3 +52,14 @@ def run(args: argparse.Namespace) -> int:
     if summary.people:
         console.print("people: " + ", ".join(summary.people))
     return 0
+
+
+def _unreadable(bad_lines: list[int], shown: int = 10) -> str:
+    """"; line 47 is not a mission event" / "; 3 lines are not mission events: 4, 9, 12" (the first ``shown``)."""
+    if not bad_lines:
+        return ""
+    if len(bad_lines) == 1:
+        return f"; line {bad_lines[0]} is not a mission event"
+    listed = ", ".join(str(n) for n in bad_lines[:shown])
+    more = f" and {len(bad_lines) - shown} more" if len(bad_lines) > shown else ""
+    return f"; {len(bad_lines)} lines are not mission events: {listed}{more}"
