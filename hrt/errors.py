@@ -3,7 +3,9 @@ what the user wrote.
 
 The command line catches :class:`UserInputError`, prints its message on one line and exits with code 2;
 anything else is a bug and keeps its traceback. :func:`as_toml` writes a value read from a TOML file back the
-way the file spells it (``true``, not Python's ``True``), for messages that quote the offending value.
+way the file spells it (``true``, not Python's ``True``), for messages that quote the offending value;
+:func:`read_user_text` reads a file a user named (a profile, a scenario, a map) as UTF-8 text, or says in one
+line why it cannot (not UTF-8 text, a folder, unreadable).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import datetime
 import json
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 
@@ -31,3 +34,15 @@ def as_toml(value: Any) -> str:
     if isinstance(value, (datetime.date, datetime.time)):
         return value.isoformat()
     return repr(value)
+
+
+def read_user_text(path: str | Path, what: str) -> str:
+    """The text of the file ``path`` (a ``what``: "profile", "scenario"...); UserInputError naming the file and why
+    when it cannot be read or is not UTF-8 text (TOML files are UTF-8 by definition)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise UserInputError(f"{path}: cannot read {what}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
+                             f"offset {exc.start}); TOML files are UTF-8") from None
+    except OSError as exc:
+        raise UserInputError(f"{path}: cannot read {what}: {exc.strerror or type(exc).__name__}") from None

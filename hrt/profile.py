@@ -31,7 +31,7 @@ from hrt.capabilities import (
     check_dominance,
     parse_kind,
 )
-from hrt.errors import UserInputError, as_toml
+from hrt.errors import UserInputError, as_toml, read_user_text
 from hrt.theory import MAX_TEAM_SIZE, Endurance, Mission, expected_round_time
 
 PAPER_KINDS = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
@@ -252,9 +252,4 @@ def load_profile(path: str | Path | None = None) -> Profile:
     if path is None:
         text = (resources.files("hrt") / "data" / "profiles" / DEFAULT_PROFILE).read_text(encoding="utf-8")
         return parse_profile(text, "default")
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else type(exc).__name__
-        raise UserInputError(f"{path}: cannot read profile: {reason}") from None
-    return parse_profile(text, str(path))
+    return parse_profile(read_user_text(path, "profile"), str(path))

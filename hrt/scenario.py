@@ -55,7 +55,7 @@ import msgspec
 import numpy as np
 
 from hrt.capabilities import RobotKind
-from hrt.errors import UserInputError
+from hrt.errors import UserInputError, read_user_text
 from hrt.humans import HumanSafetyRule, HumanSpec
 from hrt.keys import check_chunk
 from hrt.kinematics import KindSpec
@@ -248,7 +248,7 @@ def _read_part(ref: str, folder: str, base: Path | None, where: str) -> tuple[st
     if base is not None and not candidate.is_absolute():
         candidate = base / candidate
     if ref.endswith(".toml") and candidate.is_file():
-        return candidate.stem, _read_toml(candidate.read_text(), str(candidate)), str(candidate)
+        return candidate.stem, _read_toml(read_user_text(candidate, f"{folder[:-1]} file"), str(candidate)), str(candidate)
     if ref in packaged_names(folder):
         text = (resources.files("hrt") / "data" / folder / f"{ref}.toml").read_text()
         return ref, _read_toml(text, f"{folder}/{ref}.toml"), f"{folder}/{ref}.toml"
@@ -442,7 +442,7 @@ def load_scenario(name_or_path: str) -> Scenario:
     if name_or_path.endswith(".toml") or path.is_file():
         if not path.is_file():
             raise UserInputError(f"scenario file {name_or_path!r} not found")
-        return parse_scenario(path.read_text(), str(path), base=path.parent)
+        return parse_scenario(read_user_text(path, "scenario"), str(path), base=path.parent)
     if name_or_path not in packaged_names("scenarios"):
         known = ", ".join(packaged_names("scenarios"))
         raise UserInputError(f"unknown scenario {name_or_path!r} (known: {known}, or a path to a .toml file)")

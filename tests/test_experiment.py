@@ -186,3 +186,15 @@ def test_the_help_lists_every_packaged_scenario_the_error_knows(capsys, monkeypa
     assert sorted(known) == files and {"authors-6C", "humans-1", "mission"} <= set(files)
     listed = re.search(r"packaged scenarios \((.*?)\) or \.toml files", help_text).group(1).split(", ")
     assert sorted(listed) == files
+
+
+def test_a_scenario_or_map_file_that_is_not_utf8_text_is_one_line(tmp_path, capsys):
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('name = "Zürich"\n[team]\ncarrier = 1\n'.encode("latin-1"))
+    assert main(["experiment", "--scenario", str(latin)]) == 2
+    assert one_error_line(capsys) == (f"hrt experiment: error: {latin}: cannot read scenario: not UTF-8 text "
+                                      f"(byte 0xfc at offset 9); TOML files are UTF-8")
+    uses = tmp_path / "uses.toml"
+    uses.write_text('name = "uses"\nmap = "latin.toml"\n[team]\ncarrier = 1\n')
+    assert main(["run-mission", str(uses)]) == 2
+    assert "latin.toml: cannot read map file: not UTF-8 text" in one_error_line(capsys)

@@ -216,9 +216,10 @@ def test_an_unreadable_file_is_refused(tmp_path):
     with pytest.raises(UserInputError, match="cannot read profile"):
         load_profile(tmp_path)  # a directory
     binary = tmp_path / "binary.toml"
-    binary.write_bytes(b"\xff\xfe\x00garbage")
-    with pytest.raises(UserInputError, match="cannot read profile: UnicodeDecodeError"):
+    binary.write_bytes(b"speed = 1\n\xff\xfe\x00garbage")
+    with pytest.raises(UserInputError) as info:
         load_profile(binary)
+    assert str(info.value) == f"{binary}: cannot read profile: not UTF-8 text (byte 0xff at offset 10); TOML files are UTF-8"
 
 
 def test_a_profile_that_breaks_dominance_loads_and_names_the_relation():
