@@ -193,9 +193,14 @@ def _requirement(data: Mapping[str, Any], key: str = "requirement") -> dict[str,
 
 
 def _endurance(data: Mapping[str, Any]) -> dict[RobotKind, Endurance]:
-    """``[endurance.<kind>]``: optional, but when given, for every paper kind (a team of any mix may be searched)."""
+    """``[endurance.<kind>]``: optional, but when given, for every paper kind (a team of any mix may be searched).
+    An ``[endurance]`` table given empty is refused like a partial one: it would silently mean "no batteries"."""
     table = _table(data, "endurance", "", required=False)
     if not table:
+        if "endurance" in data:
+            kinds = ", ".join(f"[endurance.{kind.value}]" for kind in PAPER_KINDS)
+            raise UserInputError(f"endurance: empty table (give every kind's endurance, {kinds}, or leave "
+                                 f"[endurance] out for no batteries)")
         return {}
     out: dict[RobotKind, Endurance] = {}
     for name, entry in table.items():

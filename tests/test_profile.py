@@ -236,3 +236,11 @@ def test_dominance_factors_come_from_the_profile():
     # With '>>' meaning only a factor 1.5, the same observer satisfies the relation.
     data = variant(robots__observer__sensing_range_m=40.0, dominance__much_greater=1.5)
     assert profile_from_dict(data, "test.toml").dominance_violations == ()
+
+
+def test_an_empty_endurance_table_is_refused_like_a_partial_one_and_no_table_means_no_batteries():
+    assert DEFAULT["endurance"]  # the default counts batteries
+    message = refused(variant(endurance={}))
+    assert message.startswith("endurance: empty table") and "[endurance.carrier]" in message
+    assert refused(variant(endurance__carrier=None)).startswith("endurance.carrier: missing field")
+    assert profile_from_dict(variant(endurance=None), "test.toml").endurance == {}
