@@ -335,7 +335,7 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
         if scenario.team_size > berths:
             raise UserInputError(
                 f"{where}: a team of {scenario.team_size} robots is larger than the map can place: "
-                f"the {place_name} has {berths} berths ({place.rows} rows of {place.berths_per_row})"
+                f"the {place_name} has {_count(berths, 'berth')} ({_count(place.rows, 'row')} of {place.berths_per_row})"
             )
         far_m = float(np.hypot(*(berth_positions(place, scenario.team_size) - (place.x_m, place.y_m)).T).max())
         if far_m > place.radius_m:
@@ -344,6 +344,11 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
                 f"{far_m:.1f} m from the {place_name}'s centre, outside its radius of {place.radius_m:g} m"
             )
     return scenario
+
+
+def _count(n: int, noun: str) -> str:
+    """"1 row", "2 rows"."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def _inside(area, x_m: float, y_m: float) -> bool:

@@ -70,3 +70,16 @@ victims = 40
     assert scenario.world.victims == 40 and scenario.world.victim_sites == paper.world.victim_sites
     with pytest.raises(UserInputError, match="slow.toml.*paper with changes"):
         parse_scenario(text.replace("speed_m_s = 0.8", "speed_m_s = -1"), "slow.toml")
+
+
+@pytest.mark.parametrize("rows, per_row, team, said", [
+    (1, 2, 3, "the shelter has 2 berths (1 row of 2)"),
+    (2, 1, 3, "the shelter has 2 berths (2 rows of 1)"),
+    (1, 1, 2, "the shelter has 1 berth (1 row of 1)"),
+])
+def test_a_shelter_too_small_for_the_team_is_counted_in_good_english(rows, per_row, team, said):
+    text = (f'name = "small"\nrobots = "paper"\n[team]\ncarrier = {team}\n[map]\nbase = "paper"\n'
+            f'[map.world.shelter]\nrows = {rows}\nberths_per_row = {per_row}\n')
+    with pytest.raises(UserInputError) as info:
+        parse_scenario(text, "small.toml")
+    assert str(info.value).endswith(f"larger than the map can place: {said}")
