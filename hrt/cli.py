@@ -15,6 +15,7 @@ import argparse
 import importlib
 import os
 import sys
+import threading
 from typing import Sequence
 
 from hrt import __version__
@@ -48,11 +49,17 @@ def _closed_pipe_reaches_main() -> None:
         from rich.console import Console
     except ImportError:  # no rich, no rich consoles
         return
+    if getattr(Console.on_broken_pipe, "reaches_main", False):
+        return
+    rich_own = Console.on_broken_pipe
 
     def on_broken_pipe(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return rich_own(self)  # a live display's refresh thread: rich's SystemExit ends just that thread quietly
         self.quiet = True
         raise BrokenPipeError
 
+    on_broken_pipe.reaches_main = True  # type: ignore[attr-defined]
     Console.on_broken_pipe = on_broken_pipe  # type: ignore[method-assign]
 
 
