@@ -31,7 +31,7 @@ from hrt.capabilities import (
     check_dominance,
     parse_kind,
 )
-from hrt.errors import UserInputError
+from hrt.errors import UserInputError, as_toml, read_user_text
 from hrt.theory import MAX_TEAM_SIZE, Endurance, Mission, expected_round_time
 
 PAPER_KINDS = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
@@ -80,13 +80,13 @@ class Profile:
 
 def _number(value: Any, where: str, *, positive: bool = False, whole: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise UserInputError(f"{where}: expected a number, got {value!r}")
+        raise UserInputError(f"{where}: expected a number, got {as_toml(value)}")
     if not math.isfinite(value):
         raise UserInputError(f"{where}: must be finite, got {value}")
     if abs(value) > MAX_MAGNITUDE:
         raise UserInputError(f"{where}: must be at most {MAX_MAGNITUDE:g}, got {value:g}")
     if whole and not (isinstance(value, int) or float(value).is_integer()):
-        raise UserInputError(f"{where}: expected a whole number, got {value!r}")
+        raise UserInputError(f"{where}: expected a whole number, got {as_toml(value)}")
     if positive and value <= 0:
         raise UserInputError(f"{where}: must be > 0, got {value:g}")
     if value < 0:
@@ -102,7 +102,7 @@ def _table(data: Mapping[str, Any], key: str, where: str, *, required: bool = Tr
         return {}
     value = data[key]
     if not isinstance(value, Mapping):
-        raise UserInputError(f"{name}: expected a table, got {value!r}")
+        raise UserInputError(f"{name}: expected a table, got {as_toml(value)}")
     return value
 
 
@@ -193,9 +193,14 @@ def _requirement(data: Mapping[str, Any], key: str = "requirement") -> dict[str,
 
 
 def _endurance(data: Mapping[str, Any]) -> dict[RobotKind, Endurance]:
-    """``[endurance.<kind>]``: optional, but when given, for every paper kind (a team of any mix may be searched)."""
+    """``[endurance.<kind>]``: optional, but when given, for every paper kind (a team of any mix may be searched).
+    An ``[endurance]`` table given empty is refused like a partial one: it would silently mean "no batteries"."""
     table = _table(data, "endurance", "", required=False)
     if not table:
+        if "endurance" in data:
+            kinds = ", ".join(f"[endurance.{kind.value}]" for kind in PAPER_KINDS)
+            raise UserInputError(f"endurance: empty table (give every kind's endurance, {kinds}, or leave "
+                                 f"[endurance] out for no batteries)")
         return {}
     out: dict[RobotKind, Endurance] = {}
     for name, entry in table.items():
@@ -252,9 +257,4 @@ def load_profile(path: str | Path | None = None) -> Profile:
     if path is None:
         text = (resources.files("hrt") / "data" / "profiles" / DEFAULT_PROFILE).read_text(encoding="utf-8")
         return parse_profile(text, "default")
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else type(exc).__name__
-        raise UserInputError(f"{path}: cannot read profile: {reason}") from None
-    return parse_profile(text, str(path))
+    return parse_profile(read_user_text(path, "profile"), str(path))

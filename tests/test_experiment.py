@@ -170,3 +170,31 @@ def test_an_unknown_robot_kind_and_a_missing_file(tmp_path, capsys):
     assert "unknown robot kind 'dragon'" in one_error_line(capsys)
     assert main(["experiment", "--scenario", str(tmp_path / "none.toml")]) == 2
     assert "not found" in one_error_line(capsys)
+
+
+def test_the_help_lists_every_packaged_scenario_the_error_knows(capsys, monkeypatch):
+    import re
+    from pathlib import Path
+
+    monkeypatch.setenv("COLUMNS", "400")  # argparse wraps at the width, and may break a name at its hyphen
+    with pytest.raises(SystemExit):
+        main(["experiment", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert main(["experiment", "--scenario", "7X"]) == 2
+    known = re.search(r"known: (.*), or a path", one_error_line(capsys)).group(1).split(", ")
+    files = sorted(p.stem for p in (Path(__file__).resolve().parent.parent / "hrt" / "data" / "scenarios").glob("*.toml"))
+    assert sorted(known) == files and {"authors-6C", "humans-1", "mission"} <= set(files)
+    listed = re.search(r"packaged scenarios \((.*?)\) or \.toml files", help_text).group(1).split(", ")
+    assert sorted(listed) == files
+
+
+def test_a_scenario_or_map_file_that_is_not_utf8_text_is_one_line(tmp_path, capsys):
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('name = "Zürich"\n[team]\ncarrier = 1\n'.encode("latin-1"))
+    assert main(["experiment", "--scenario", str(latin)]) == 2
+    assert one_error_line(capsys) == (f"hrt experiment: error: {latin}: cannot read scenario: not UTF-8 text "
+                                      f"(byte 0xfc at offset 9); TOML files are UTF-8")
+    uses = tmp_path / "uses.toml"
+    uses.write_text('name = "uses"\nmap = "latin.toml"\n[team]\ncarrier = 1\n')
+    assert main(["run-mission", str(uses)]) == 2
+    assert "latin.toml: cannot read map file: not UTF-8 text" in one_error_line(capsys)

@@ -90,7 +90,23 @@ def test_a_person_in_danger_is_escorted_before_anything_else(trials):
 def test_operator_pause_and_link_loss_are_seen_in_the_mission(trials):
     s = trials["operator-and-faults"].session
     assert s.modes["c000"][:2] == [(30.0, "paused"), (50.0, "")]
-    assert [e.event for e in s.log if e.robot_id == "c001"] == ["fault", "link_up"]
+    assert [e.event for e in s.log if e.robot_id == "c001" and e.event not in WORLD_EVENTS] == ["fault", "link_up"]
+
+
+WORLD_EVENTS = {"pick_up", "supply", "drop_off", "restock", "recharge", "ack"}  # the world's, as in a live log
+
+
+def test_the_log_holds_every_rule_the_world_applied_and_every_ack(trials):
+    trial = trials["operator-and-faults"]
+    log = trial.session.log
+    assert sum(e.count for e in log if e.event == "drop_off") == trial.result().rescued > 0
+    dropped = [v for e in log if e.event == "drop_off" for v in e.victims]
+    picked = [v for e in log if e.event == "pick_up" for v in e.victims]
+    assert len(set(dropped)) == len(dropped) and set(dropped) <= set(picked)
+    acks = [(e.stamp_s, e.robot_id, e.detail, e.count) for e in log if e.event == "ack"]
+    assert [(a.robot_id, a.command_id, a.verb, a.status) for a in trial.acks] == [
+        (robot, *detail.split(" ")[:3]) for _, robot, detail, _ in acks]
+    assert (30.0, "c000", "script-0 pause accepted by script", 1) in acks
 
 
 def test_the_speed_rule_near_people():
@@ -107,7 +123,25 @@ def test_a_failed_assertion_exits_1_with_the_assertion_and_its_times(tmp_path, c
     assert main(["run-mission", str(path), "--quiet", "--out", str(tmp_path / "out")]) == 1
     out = capsys.readouterr().out
     assert "FAIL c000 paused at 35 s and resumed by 45 s: paused at 35 s, resumed at 50 s" in out
-    assert (tmp_path / "out" / "log.jsonl").read_text().count("hrt.arbiter_record/1") >= 2
+    assert (tmp_path / "out" / "log.jsonl").read_text().count('"event":"arbiter"') >= 2
+
+
+def test_the_log_run_mission_writes_is_read_by_hrt_log(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "out"
+    assert main(["run-mission", str(MISSIONS / "medic.toml"), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    rescued = json.loads((out / "result.json").read_text())["result"]["rescued"]
+    assert main(["log", str(out / "log.jsonl"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["bad_lines"] == [] and summary["rescued"] == rescued > 0
+    assert summary["by_type"]["arbiter"] >= 2 and summary["by_type"]["request"] >= 1
+    assert summary["events"] == len((out / "log.jsonl").read_text().splitlines())
+    # what it printed is that log: each line of the log but the arbiter's, in order
+    lines = [line.split()[2] for line in printed.splitlines()[1:printed.splitlines().index("arbiter:")]]
+    logged = [json.loads(line)["event"] for line in (out / "log.jsonl").read_text().splitlines()]
+    assert lines == [e for e in logged if e != "arbiter"]
 
 
 # -- bad input -------------------------------------------------------------------------------------------------
@@ -150,11 +184,73 @@ y_max_m = 70.0
     ('[[assertions]]\nkind = "human_safe"\ndistance_m = 3.0', "Object missing required field `speed_m_s` - at `$.assertions[0]`"),
     ('[[assertions]]\nkind = "paused"\nrobot = "c000"\nat_s = 30.0\nresumed_by_s = 10.0',
      "assertions[0] (paused): resumed_by_s (10) is before at_s (30)"),
+    ('[[commands]]\nat_s = 5.0\nverb = "goto"\ntarget = "c000"\nx_m = 5000.0\ny_m = 0.0',
+     "commands[0]: goto target (5000, 0) is outside the mission area x "),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "supplies"\nzone = "north"',
+     "requests[0] (supplies for medic1): zone goes with scout, not supplies"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "carry"\nzone = "north"',
+     "requests[0] (carry for medic1): zone goes with scout, not carry"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "escort"\nunits = 1',  # given, though the default
+     "requests[0] (escort for medic1): units goes with supplies, not escort"),
+    ('[[requests]]\nat_s = 5.0\nhuman = "medic1"\nkind = "scout"\nzone = "north"\nvictim = 3',
+     "requests[0] (scout for medic1): victim goes with carry, not scout"),
+    ('[[requests]]\nat_s = 300.0\nhuman = "medic1"\nkind = "escort"',
+     "requests[0]: at_s = 300 s is not before the end of the mission (it lasts 300 s"),
+    ('[[walks]]\nat_s = 301.0\nhuman = "medic1"\nx_m = 0.0\ny_m = 20.0',
+     "walks[0]: at_s = 301 s is not before the end of the mission (it lasts 300 s"),
+    ('[[faults]]\nat_s = 5000.0\nrobot = "c000"\nkind = "fail"',
+     "faults[0]: at_s = 5000 s is not before the end of the mission (it lasts 300 s"),
+    ('[[commands]]\nat_s = 10.0\nverb = "pause"\ntarget = "c000"\n[[commands]]\nat_s = 900.0\nverb = "resume"\ntarget = "c000"',
+     "commands[1]: at_s = 900 s is not before the end of the mission (it lasts 300 s"),
+    ('[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "drain"',
+     "faults[0] (drain of c000): needs energy_fraction, what is left of a full battery (0..1)"),
+    ('[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "link"\nenergy_fraction = 0.2',
+     "faults[0] (link of c000): energy_fraction goes with drain, not link"),
+    ('[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "fail"\nduration_s = 20.0',
+     "faults[0] (fail of c000): duration_s goes with link, not fail"),
 ])
 def test_a_bad_mission_file_is_refused_with_one_line_naming_it(table, message):
     with pytest.raises(UserInputError) as info:
         parse_scenario(BASE + table, "bad.toml")
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("table, good, bad, message", [
+    ("walks", 'at_s = 50.0\nhuman = "medic1"\nx_m = 1.0\ny_m = 21.0', 'at_s = 10.0\nhuman = "medic1"\nx_m = 1000.0\ny_m = 0.0',
+     "walks[1]: (1000, 0) is outside the mission area"),
+    ("requests", 'at_s = 50.0\nhuman = "medic1"\nkind = "escort"', 'at_s = 10.0\nhuman = "ghost"\nkind = "escort"',
+     "requests[1]: unknown person 'ghost'"),
+    ("commands", 'at_s = 50.0\nverb = "pause"\ntarget = "c000"', 'at_s = 10.0\nverb = "pause"\ntarget = "c007"',
+     "commands[1]: unknown target 'c007'"),
+])
+def test_a_bad_entry_is_named_by_its_index_in_the_file_not_in_time_order(table, good, bad, message):
+    # the bad entry is second in the file but first in time
+    with pytest.raises(UserInputError) as info:
+        parse_scenario(BASE + f"[[{table}]]\n{good}\n[[{table}]]\n{bad}\n", "bad.toml")
+    assert message in str(info.value)
+
+
+def test_walks_are_played_in_time_order_whatever_their_order_in_the_file():
+    text = BASE + "".join(f'[[walks]]\nat_s = {t}\nhuman = "medic1"\nx_m = {x}\ny_m = 20.0\n' for t, x in ((20.0, 4.0), (5.0, 2.0)))
+    trial = Trial(parse_scenario(text, "walks.toml").with_duration(30.0), 0)
+    trial.run()
+    walked = [(e.stamp_s, e.detail) for e in trial.session.log if e.event == "walk"]
+    assert walked == [(5.0, "walks to (2, 20)"), (20.0, "walks to (4, 20)")]
+
+
+def test_a_scripted_goto_inside_the_area_and_entries_before_the_end_are_accepted():
+    scenario = parse_scenario(BASE + '[[commands]]\nat_s = 5.0\nverb = "goto"\ntarget = "c000"\nx_m = 10.0\ny_m = 10.0\n'
+                              '[[requests]]\nat_s = 299.5\nhuman = "medic1"\nkind = "escort"\nduration_s = 20.0\n', "ok.toml")
+    assert scenario.commands[0].x_m == 10.0 and scenario.requests[0].at_s == 299.5
+
+
+def test_a_link_fault_without_duration_is_down_for_the_rest_of_the_mission():
+    text = BASE + '[[faults]]\nat_s = 5.0\nrobot = "c001"\nkind = "link"\n[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "link"\nduration_s = 10.0\n'
+    trial = Trial(parse_scenario(text, "link.toml").with_duration(40.0), 0)
+    trial.run()
+    ups = [e.robot_id for e in trial.session.log if e.event == "link_up"]
+    assert ups == ["c000"]
+    assert not trial.session.reaches(trial.fleet_index["c001"]) and trial.session.reaches(trial.fleet_index["c000"])
 
 
 def test_a_bad_mission_file_exits_2_with_one_line(tmp_path, capsys):

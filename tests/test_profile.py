@@ -166,10 +166,10 @@ def test_a_kind_that_does_not_belong_to_a_combination_is_refused():
     "path, value, expected",
     [
         ("mission__n_obstacles", 2.5, "mission.n_obstacles: expected a whole number, got 2.5"),
-        ("teams__m", "two", "teams.m: expected a number, got 'two'"),
-        ("mission__t_n_s", True, "mission.t_n_s: expected a number, got True"),
+        ("teams__m", "two", "teams.m: expected a number, got \"two\""),
+        ("mission__t_n_s", True, "mission.t_n_s: expected a number, got true"),
         ("mission__t_n_s", float("inf"), "mission.t_n_s: must be finite, got inf"),
-        ("robots__carrier__capacity", "lots", "robots.carrier.capacity: expected a number, got 'lots'"),
+        ("robots__carrier__capacity", "lots", "robots.carrier.capacity: expected a number, got \"lots\""),
         ("mission", 3, "mission: expected a table, got 3"),
         ("dominance__approx", 0.5, "dominance.approx: must be >= 1, got 0.5"),
         ("requirement__capacity", -1, "requirement.capacity: must be >= 0, got -1"),
@@ -216,9 +216,10 @@ def test_an_unreadable_file_is_refused(tmp_path):
     with pytest.raises(UserInputError, match="cannot read profile"):
         load_profile(tmp_path)  # a directory
     binary = tmp_path / "binary.toml"
-    binary.write_bytes(b"\xff\xfe\x00garbage")
-    with pytest.raises(UserInputError, match="cannot read profile: UnicodeDecodeError"):
+    binary.write_bytes(b"speed = 1\n\xff\xfe\x00garbage")
+    with pytest.raises(UserInputError) as info:
         load_profile(binary)
+    assert str(info.value) == f"{binary}: cannot read profile: not UTF-8 text (byte 0xff at offset 10); TOML files are UTF-8"
 
 
 def test_a_profile_that_breaks_dominance_loads_and_names_the_relation():
@@ -235,3 +236,11 @@ def test_dominance_factors_come_from_the_profile():
     # With '>>' meaning only a factor 1.5, the same observer satisfies the relation.
     data = variant(robots__observer__sensing_range_m=40.0, dominance__much_greater=1.5)
     assert profile_from_dict(data, "test.toml").dominance_violations == ()
+
+
+def test_an_empty_endurance_table_is_refused_like_a_partial_one_and_no_table_means_no_batteries():
+    assert DEFAULT["endurance"]  # the default counts batteries
+    message = refused(variant(endurance={}))
+    assert message.startswith("endurance: empty table") and "[endurance.carrier]" in message
+    assert refused(variant(endurance__carrier=None)).startswith("endurance.carrier: missing field")
+    assert profile_from_dict(variant(endurance=None), "test.toml").endurance == {}

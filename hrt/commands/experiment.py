@@ -17,9 +17,11 @@ HELP = "run the rescue experiment (the paper's four scenarios by default) and co
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from hrt.scenario import PAPER_SCENARIOS, packaged_names  # packaged_names: the list an unknown name's error gives
+
     parser.add_argument("--scenario", action="extend", nargs="+", metavar="NAME",
-                        help="packaged scenarios (6C, 6O, 3C3O-NC, 3C3O-C, default, large) or .toml files "
-                             "(default: the paper's four)")
+                        help=f"packaged scenarios ({', '.join(packaged_names('scenarios'))}) or .toml files "
+                             f"(default: the paper's four: {', '.join(PAPER_SCENARIOS)})")
     parser.add_argument("--trials", type=int, default=10, help="trials per scenario (default 10, as the paper)")
     parser.add_argument("--seed", type=int, default=0, help="seed of trial 0; trial k uses seed + k (default 0)")
     parser.add_argument("--out", type=Path, default=None, help="directory for results.json, results.csv, figure.png")
@@ -41,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.experiment import run_experiment
+    from hrt.output import out_folder, print_table, stdout_console
     from hrt.scenario import PAPER_SCENARIOS, load_scenario
 
     if args.trials < 1:
@@ -52,25 +55,22 @@ def run(args: argparse.Namespace) -> int:
     scenarios = [load_scenario(name) for name in (args.scenario or PAPER_SCENARIOS)]
     if args.duration is not None:
         scenarios = [s.with_duration(args.duration) for s in scenarios]
-    if args.out is not None:
-        if args.out.exists() and not args.out.is_dir():
-            raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
-
-    err = Console(stderr=True)
-    total = args.trials * len(scenarios)
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=err, transient=True, disable=args.json) as progress:
-        task = progress.add_task("trials", total=total)
-        executor = executor_for(args.workers, args.cluster)
-        try:
-            experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
-                                        on_trial_done=lambda result: progress.advance(task), executor=executor)
-        finally:
-            if hasattr(executor, "close"):
-                executor.close()
+    with out_folder(args.out):  # made before the trials run; removed again if they fail
+        err = Console(stderr=True)
+        total = args.trials * len(scenarios)
+        # the bar only on a terminal: on a pipe or file rich would leave an empty line on stderr for it
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      console=err, transient=True, disable=args.json or not err.is_terminal) as progress:
+            task = progress.add_task("trials", total=total)
+            executor = executor_for(args.workers, args.cluster)
+            try:
+                experiment = run_experiment(scenarios, args.trials, args.seed, args.workers,
+                                            on_trial_done=lambda result: progress.advance(task), executor=executor)
+            finally:
+                if hasattr(executor, "close"):
+                    executor.close()
 
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
         report.write_json(experiment, args.out / "results.json")
         report.write_csv(experiment, args.out / "results.csv")
         if not args.no_figure:
@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(report._json_safe(report.results_document(experiment)), indent=2))
         return 0
 
-    console = Console()
+    console = stdout_console()
     table = Table(title=f"{args.trials} trials per scenario, {scenarios[0].simulation.duration_s:g} s each, seed {args.seed}")
     table.caption = ("mean ± standard deviation; energy in % of one battery; paper: the authors' published trials; "
                      "energy/rescued is the mean over the trials that rescued someone (how many, when not all), "
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         row.append(f"{experiment.summary(scenario.name, 'recharges').mean:.1f}")
         row.append(f"{experiment.summary(scenario.name, 'collisions_avoided').mean:.1f}")
         table.add_row(*row)
-    console.print(table)
+    print_table(console, table)
     if any(s.simulation.duration_s != 300.0 for s in scenarios):
         console.print("note: the published trials are 300 s missions; these are not, so compare orderings, not counts")
     ratios = report.ratio_rows(experiment)
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
             ratio_table.add_column(column, justify="right" if column in ("ours", "published") else "left")
         for metric, pair, ours, theirs in ratios:
             ratio_table.add_row(SHORT[metric], pair, f"{ours:.2f}", "-" if theirs is None else f"{theirs:.2f}")
-        console.print(ratio_table)
+        print_table(console, ratio_table)
     for ordering in report.orderings(experiment):
         console.print(str(ordering))
     steadiest = report.smallest_spread(experiment, "rescued")

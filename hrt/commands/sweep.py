@@ -40,30 +40,31 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.mapfamily import PARAMETERS, family
+    from hrt.output import out_folder, print_table, stdout_console
 
     if args.workers is not None and args.workers < 1:
         raise UserInputError(f"--workers must be at least 1, got {args.workers}")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
     fam = family(args.family)
     if not 1 <= args.maps <= sweeps.MAX_MAPS:
         raise UserInputError(f"--maps must be between 1 and {sweeps.MAX_MAPS}, got {args.maps}")
-    executor = executor_for(args.workers, args.cluster)
-    total = args.maps * len(fam.scenarios) * max(args.trials, 0)
-    try:
-        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      console=Console(stderr=True), transient=True, disable=args.json) as progress:
-            task = progress.add_task("trials", total=total)
-            result = sweeps.run_sweep(fam, args.maps, args.trials, args.seed, args.duration, executor,
-                                      on_trial_done=lambda _: progress.advance(task))
-    finally:
-        close = getattr(executor, "close", None)
-        if close:
-            close()
+    with out_folder(args.out):  # made before the trials run; removed again if they fail
+        executor = executor_for(args.workers, args.cluster)
+        total = args.maps * len(fam.scenarios) * max(args.trials, 0)
+        try:
+            err = Console(stderr=True)
+            # the bar only on a terminal: on a pipe or file rich would leave an empty line on stderr for it
+            with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                          console=err, transient=True, disable=args.json or not err.is_terminal) as progress:
+                task = progress.add_task("trials", total=total)
+                result = sweeps.run_sweep(fam, args.maps, args.trials, args.seed, args.duration, executor,
+                                          on_trial_done=lambda _: progress.advance(task))
+        finally:
+            close = getattr(executor, "close", None)
+            if close:
+                close()
 
     doc = sweeps.document(result)
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "sweep.json").write_text(json.dumps(doc, indent=2) + "\n")
         sweeps.write_csv(result, args.out / "sweep.csv")
         if not args.no_figure:
@@ -72,9 +73,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(doc, indent=2))
         return 0
 
-    console = Console()
-    if not console.is_terminal:
-        console = Console(width=130)
+    console = stdout_console()
     table = Table(title=f"family {fam.name}: {args.maps} maps x {args.trials} trials x {result.duration_s:g} s, "
                         f"seed {args.seed}: on how many maps each claim of the paper holds")
     for column in ("claim", "holds on", "fraction", "95 % interval", "median margin"):
@@ -89,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     f = result.all_hold()
     table.add_row("all three", f"{f.k}/{f.n}", f"{100 * f.value:.0f} %", f"{100 * f.low:.0f}-{100 * f.high:.0f} %", "")
     table.caption = "margin: log ratio of the claim's closest pair (> 0: holds; 0.1 is about 10 %)"
-    console.print(table)
+    print_table(console, table)
     dep = Table(title="how each claim's margin goes with each drawn parameter (Spearman's rank correlation over the maps)")
     dep.add_column("claim")
     for parameter in PARAMETERS:
@@ -97,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     for claim in CLAIMS:
         cells = [result.dependence(claim, p) for p in PARAMETERS]
         dep.add_row(claim, *(f"{c:+.2f}" if math.isfinite(c) else "-" for c in cells))
-    console.print(dep)
+    print_table(console, dep)
     if args.out is not None:
         console.print(f"wrote {args.out / 'sweep.json'}, {args.out / 'sweep.csv'}"
                       + ("" if args.no_figure else f", {args.out / 'sweep.png'}"))
