@@ -31,17 +31,18 @@ def credentials(mission: str):
     return default_credentials_path(mission)
 
 
-def operator_config(mission: str, port: int):
+def operator_config(mission: str, port: int, user: str = "operator"):
+    """A client config logged in to the mission's router as ``user`` (the operator by default)."""
     import json as json_module
 
     import zenoh
 
-    password = json_module.loads(credentials(mission).read_text())["users"]["operator"]["password"]
+    password = json_module.loads(credentials(mission).read_text())["users"][user]["password"]
     config = zenoh.Config()
     config.insert_json5("mode", '"client"')
     config.insert_json5("connect/endpoints", json_module.dumps([f"tcp/127.0.0.1:{port}"]))
     config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("transport/auth/usrpwd", json_module.dumps({"user": "operator", "password": password}))
+    config.insert_json5("transport/auth/usrpwd", json_module.dumps({"user": user, "password": password}))
     return config
 
 
@@ -228,9 +229,11 @@ GARBAGE = {
     "ids out of range": b'{"schema": "hrt.awards/1", "sender": "x", "stamp_s": 0, "seq": 0, '
                         b'"data": {"won": {"c000": 99999}, "owned": {"carry": [99999]}, "reserved": {}}}',
 }
-LISTENED = ["robot/c000/cmd", "robot/carrier/cmd", "robot/all/cmd", "team/all/victims/x", "team/all/awards",
-            "team/all/bid", "team/all/release", "team/conflicts", "team/assignment", "world/end", "world/start",
-            "robot/c000/state", "robot/c000/ack"]
+# every key a node listens to, with the login that may put there (the router drops any other's put): a tool of
+# each role gone wrong
+LISTENED = {"operator": ["robot/c000/cmd", "robot/carrier/cmd", "robot/all/cmd"],
+            "robot": ["team/all/victims/x", "team/all/bid", "team/all/release", "robot/c000/state", "robot/c000/ack"],
+            "world": ["team/all/awards", "team/conflicts", "team/assignment", "world/end", "world/start"]}
 QUERIED = ["world/sense", "world/rule", "world/constants", "world/start", "team/assignment"]
 
 
@@ -241,15 +244,20 @@ def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_cra
     port = free_port()
     with launched(mission_argv(mission, port, tmp_path, 120.0), tmp_path / "mission.out", mission) as launcher:
         wait_for_start(tmp_path)
-        with zenoh.open(operator_config(mission, port)) as session:  # an operator's tool gone wrong
+        sessions = {user: zenoh.open(operator_config(mission, port, user)) for user in LISTENED}
+        try:
             for _ in range(20):
-                for key in LISTENED:
-                    for payload in GARBAGE.values():
-                        session.put(f"hrt/{mission}/{key}", payload)
+                for user, listened in LISTENED.items():
+                    for key in listened:
+                        for payload in GARBAGE.values():
+                            sessions[user].put(f"hrt/{mission}/{key}", payload)
                 time.sleep(0.05)  # a burst at a time: Zenoh drops what a congested link cannot carry
             for key in QUERIED:
                 for payload in GARBAGE.values():
-                    list(session.get(f"hrt/{mission}/{key}", payload=payload, timeout=1.0))
+                    list(sessions["robot"].get(f"hrt/{mission}/{key}", payload=payload, timeout=1.0))
+        finally:
+            for session in sessions.values():
+                session.close()
         assert launcher.wait(timeout=120) == 0, (tmp_path / "mission.out").read_text()
     results = read_json(tmp_path / "results.json")
     assert results["end"] == "duration reached" and results["nodes_lost"] == []
