@@ -29,11 +29,13 @@ from dataclasses import dataclass, field
 from itertools import product
 from typing import Callable, Mapping
 
-from hrt.battery_rounds import expected_battery_rounds
+from hrt.battery_rounds import Plan, expected_battery_rounds, plan
 from hrt.capabilities import CAPABILITY_FIELDS, Capability, RobotKind
 
 # The composition search tries every (x, y, z) with x + y + z = N: (N+1)(N+2)/2 teams, about 0.6 s at N = 300;
-# with batteries (each team's exact expectation, hrt.battery_rounds) about 0.6 ms a team, so about 30 s at N = 300.
+# with batteries (each team's exact expectation, hrt.battery_rounds) about 0.6 ms a team on the default profile,
+# so about 30 s at N = 300; short rounds cost more (docs/theory.md, "Endurance": cost), and a team whose
+# expectation would take more than about 20 s is refused (hrt.battery_rounds.TooCostly, endurance_plan).
 MAX_TEAM_SIZE = 300
 
 # The rescue at the site takes "one unit time" (paper, before label time2). Times are in seconds, so: 1 s.
@@ -490,6 +492,53 @@ def robot_round_energy_j(mission: Mission, endurance: Endurance, encounters_per_
     return 2 * mission.l_m * endurance.energy_per_m_j + 2 * encounters_per_leg * mission.e_c_j
 
 
+def _battery_rounds_args(
+    mission: Mission,
+    robots: Mapping[RobotKind, Capability],
+    endurance: Mapping[RobotKind, Endurance],
+    counts: Mapping[RobotKind, int],
+) -> tuple:
+    """The arguments of :func:`hrt.battery_rounds.expected_battery_rounds` for a composition."""
+    paper = composition_expectation(mission, robots, counts)
+    present = [kind for kind, count in counts.items() if count > 0]
+    recharge_s = max(endurance[kind].recharge_time_s for kind in present)
+    travel_k = {k: 2 * mission.l_m * endurance[k].energy_per_m_j for k in present}
+    return (paper.travel_s + TACKLING_TIME_S, 2 * mission.t_c_s, paper.encounters_per_leg, mission.t_n_s, recharge_s,
+            [robots[k].energy_j for k in present], [travel_k[k] for k in present], mission.e_c_j)
+
+
+def endurance_plan(
+    mission: Mission,
+    robots: Mapping[RobotKind, Capability],
+    endurance: Mapping[RobotKind, Endurance],
+    counts: Mapping[RobotKind, int],
+) -> Plan:
+    """What :func:`with_endurance` would compute for a composition and what it would cost (nothing heavy runs):
+    ``.method == "refused"`` where it would raise :class:`hrt.battery_rounds.TooCostly`."""
+    return plan(*_battery_rounds_args(mission, robots, endurance, counts))
+
+
+def refused_endurance(
+    mission: Mission,
+    robots: Mapping[RobotKind, Capability],
+    endurance: Mapping[RobotKind, Endurance],
+    team_size: int,
+) -> tuple[dict[RobotKind, int], Plan] | None:
+    """The composition of ``team_size`` whose :func:`with_endurance` would be the costliest of those refused
+    (:class:`hrt.battery_rounds.TooCostly`), with its plan; None when the search with batteries can run. Only plans
+    are computed (about 20 us a composition), so a caller can refuse before anything heavy runs."""
+    kinds = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
+    worst: tuple[dict[RobotKind, int], Plan] | None = None
+    for x, y in product(range(team_size + 1), repeat=2):
+        if x + y > team_size:
+            continue
+        counts = dict(zip(kinds, (x, y, team_size - x - y)))
+        p = endurance_plan(mission, robots, endurance, counts)
+        if p.method == "refused" and (worst is None or p.convolution_work > worst[1].convolution_work):
+            worst = (counts, p)
+    return worst
+
+
 def with_endurance(
     mission: Mission,
     robots: Mapping[RobotKind, Capability],
@@ -500,6 +549,7 @@ def with_endurance(
 
     Rounds, recharges and obstacles are the exact expectations of :func:`hrt.battery_rounds.expected_battery_rounds`;
     the energy is linear in them: ``E[rounds] sum_K n_K 2l e_K + 2 e_c (sum_K n_K) E[obstacles] + E[U] e_r``.
+    Raises :class:`hrt.battery_rounds.TooCostly` (a ValueError) where that would take too long (:func:`endurance_plan`).
     """
     paper = composition_expectation(mission, robots, counts)
     present = [kind for kind, count in counts.items() if count > 0]
@@ -507,9 +557,7 @@ def with_endurance(
     per_charge = min(math.floor(robots[kind].energy_j / need[kind]) if need[kind] > 0 else 10**9 for kind in present)
     recharge_s = max(endurance[kind].recharge_time_s for kind in present)
     travel_k = {k: 2 * mission.l_m * endurance[k].energy_per_m_j for k in present}
-    exact = expected_battery_rounds(paper.travel_s + TACKLING_TIME_S, 2 * mission.t_c_s, paper.encounters_per_leg,
-                                    mission.t_n_s, recharge_s, [robots[k].energy_j for k in present],
-                                    [travel_k[k] for k in present], mission.e_c_j)
+    exact = expected_battery_rounds(*_battery_rounds_args(mission, robots, endurance, counts))
     utility = exact.rounds * paper.rescued_per_round
     travel = exact.rounds * sum(counts[k] * travel_k[k] for k in present)
     energy = travel + 2 * mission.e_c_j * sum(counts[k] for k in present) * exact.obstacles + utility * mission.e_r_j

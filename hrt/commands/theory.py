@@ -20,7 +20,7 @@ from typing import Any
 
 import msgspec
 
-from hrt import montecarlo, theory
+from hrt import battery_rounds, montecarlo, theory
 from hrt.capabilities import CAPABILITY_FIELDS, Capability, RobotKind
 from hrt.errors import UserInputError
 from hrt.profile import Profile, load_profile
@@ -272,16 +272,36 @@ def _check_cost(profile: Profile, teams: dict[str, tuple[dict[RobotKind, int], t
         )
 
 
+def _check_endurance_cost(profile: Profile) -> None:
+    """Refuse, before anything heavy runs, a search with batteries that one of its teams would make too long: the
+    exact expectation's cost grows with the rounds that fit in t_n (2l/v + 1 s and more each) and the recharges."""
+    refused = theory.refused_endurance(profile.mission, profile.robots, profile.endurance, profile.team_size)
+    if refused is None:
+        return
+    counts, p = refused
+    team = ", ".join(f"{n} {kind.value}{'s' if n != 1 else ''}" for kind, n in counts.items())
+    raise UserInputError(
+        f"{profile.source}: the expected rounds with batteries of the team of {team} would take up to about "
+        f"{p.convolution_work / 1e9:.3g} s and {p.convolution_bytes / 1e6:.0f} MB to compute ({p.n_max} rounds of "
+        f"{p.fixed_s:.3g} s or more fit in mission.t_n_s = {profile.mission.t_n_s:g} s, with up to {p.charges - 1} "
+        f"recharges); the limit is {battery_rounds.WORK_LIMIT / 1e9:g} s and {battery_rounds.MEMORY_LIMIT / 1e6:.0f} MB: "
+        f"lower mission.t_n_s or raise mission.l_m"
+    )
+
+
 def _estimate(estimate: montecarlo.Estimate, closed_form: float) -> EstimateRow:
     return EstimateRow(estimate.mean, estimate.ci_low, estimate.ci_high, closed_form)
 
 
-def _endurance_rows(profile: Profile, teams, samples: int, seed: int) -> list[EnduranceRow]:
-    """Each team with its batteries: the exact expectation (theory.with_endurance) beside a Monte Carlo of it."""
+def _endurance_rows(profile: Profile, teams, samples: int, seed: int,
+                    known: dict[tuple[int, int, int], theory.EnduranceExpectation]) -> list[EnduranceRow]:
+    """Each team with its batteries: the exact expectation (theory.with_endurance, as the search with batteries
+    found it: ``known`` by (carriers, suppliers, observers)) beside a Monte Carlo of it."""
     mission, rows = profile.mission, []
     for index, (label, (members, _)) in enumerate(teams.items()):
         counts = {kind: members.get(kind, 0) for kind in (C, S, O)}
-        closed = theory.with_endurance(mission, profile.robots, profile.endurance, counts)
+        closed = known.get((counts[C], counts[S], counts[O])) or theory.with_endurance(
+            mission, profile.robots, profile.endurance, counts)
         paper = theory.composition_expectation(mission, profile.robots, counts)
         model = montecarlo.RoundModel(travel_s=paper.travel_s, t_c_s=mission.t_c_s,
                                       encounters_per_leg=paper.encounters_per_leg, t_n_s=mission.t_n_s)
@@ -306,11 +326,14 @@ def _endurance_rows(profile: Profile, teams, samples: int, seed: int) -> list[En
 def build_report(profile: Profile, seed: int = DEFAULT_SEED, samples: int = DEFAULT_SAMPLES) -> TheoryReport:
     """Everything ``hrt theory`` shows, as one msgspec Struct.
 
-    Raises UserInputError when the Monte Carlo would be too long (see :data:`MAX_DRAWS`).
+    Raises UserInputError when the Monte Carlo would be too long (see :data:`MAX_DRAWS`), or the exact expectation
+    with batteries (:data:`hrt.battery_rounds.WORK_LIMIT`).
     """
     mission = profile.mission
     teams = _team_expectations(profile)
     _check_cost(profile, teams, samples)
+    if profile.endurance:
+        _check_endurance_cost(profile)
     team_rows = [
         TeamRow(label, {kind.value: n for kind, n in members.items()}, x.lam_s, x.travel_s, x.encounters_per_leg, x.rescued_per_round, x.rounds,
                 mission.t_n_s / (x.lam_s + theory.TACKLING_TIME_S), x.utility, x.energy_j)
@@ -325,9 +348,11 @@ def build_report(profile: Profile, seed: int = DEFAULT_SEED, samples: int = DEFA
 
     composition = composition_of(theory.rescue_mission_problem(
         mission, profile.robots, profile.team_size, profile.requirement, profile.requirement_per_round))
-    with_endurance = None if not profile.endurance else composition_of(theory.rescue_mission_problem(
+    lasting = None if not profile.endurance else theory.rescue_mission_problem(
         mission, profile.robots, profile.team_size, profile.requirement, profile.requirement_per_round,
-        profile.endurance))
+        profile.endurance)
+    with_endurance = None if lasting is None else composition_of(lasting)
+    known = {} if lasting is None else {(c.carriers, c.suppliers, c.observers): c.endurance for c in lasting.candidates}
     mc_teams = []
     for index, (label, (members, x)) in enumerate(teams.items()):
         model = montecarlo.RoundModel(
@@ -343,7 +368,7 @@ def build_report(profile: Profile, seed: int = DEFAULT_SEED, samples: int = DEFA
             EstimateRow(check.energy_j.mean, check.energy_j.ci_low, check.energy_j.ci_high, check.paper_energy_j),
             _estimate(check.paper_accounting_j, check.paper_energy_j),
         ))
-    endurance_rows = _endurance_rows(profile, teams, samples, seed) if profile.endurance else []
+    endurance_rows = _endurance_rows(profile, teams, samples, seed, known) if profile.endurance else []
     sweep_t_n = montecarlo.sweep_horizon(mission.t_n_s)
     sweep = [_rounds_row(c) for c in montecarlo.sweep(montecarlo.SWEEP_LAMBDAS_S, sweep_t_n, samples, seed)]
     r = profile.robots
