@@ -1,7 +1,11 @@
 """The exact expectation of the round model with batteries (hrt.battery_rounds) against what it must equal:
 hand counts where rounds are deterministic, a brute-force recursion written out here on small cases, and the
 Monte Carlo (hrt.montecarlo.simulate_with_recharges, drawn round by round) on cases that differ in obstacles,
-packs, kinds and recharging. The cases and the properties expected of them are written here."""
+packs, kinds and recharging. The cases and the properties expected of them are written here.
+
+Both computations (the original recursion over cycle starts, and the convolution that short rounds need) are
+held to the same checks, to each other where both run, and the convolution to the Monte Carlo where only it
+runs; past the limit the expectation is refused before either runs."""
 
 import functools
 import math
@@ -9,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from hrt import montecarlo, theory
-from hrt.battery_rounds import expected_battery_rounds
+from hrt import battery_rounds, montecarlo, theory
+from hrt.battery_rounds import TooCostly, expected_battery_rounds, plan
 from hrt.capabilities import Capability, RobotKind
 from hrt.montecarlo import RoundModel
 
@@ -18,6 +22,7 @@ from hrt.montecarlo import RoundModel
 # errors (99.9 %) make that a 2 % chance. The seeds are fixed, so the outcome does not change from run to run.
 Z = 3.29
 SAMPLES = 6000
+METHODS = ("cycles", "convolution")
 
 
 def within(values, expected):
@@ -78,8 +83,9 @@ def brute_force(fixed, step, lam, t_n, recharge, packs, travel, e_c, x_top=14):
     (8.0, 5.0, 1.2, 60.0, 6.0, (4000.0, 2500.0), (900.0, 400.0), 300.0),  # two kinds: either may run short first
     (12.0, 2.0, 2.0, 70.0, 20.0, (3000.0,), (1000.0,), 500.0),  # a round with 3 obstacles needs more than a pack
 ])
-def test_the_expectation_is_the_brute_force_recursion(case):
-    got = expected_battery_rounds(*case)
+@pytest.mark.parametrize("method", METHODS)
+def test_the_expectation_is_the_brute_force_recursion(case, method):
+    got = expected_battery_rounds(*case, method=method)
     want = brute_force(*case)
     assert (got.rounds, got.recharges, got.obstacles) == pytest.approx(want, rel=1e-9, abs=1e-9)
     assert want[1] > 0.1  # recharging matters in each case
@@ -110,23 +116,30 @@ def simulate(case, index):
                                               montecarlo.stream(index, "battery", 0))
 
 
-def expected(case):
+def arguments(case):
     fixed, step, lam, t_n, recharge, robots, e_c = case
-    return expected_battery_rounds(fixed, step, lam, t_n, recharge, [p for _, p, _ in robots],
-                                   [t for _, _, t in robots], e_c)
+    return fixed, step, lam, t_n, recharge, [p for _, p, _ in robots], [t for _, _, t in robots], e_c
 
 
-@pytest.mark.parametrize("name", list(CASES))
-def test_the_expectation_is_within_the_monte_carlos_interval(name):
-    case = CASES[name]
-    drawn = simulate(case, list(CASES).index(name))
-    got = expected(case)
+def expected(case, method="auto"):
+    return expected_battery_rounds(*arguments(case), method=method)
+
+
+def assert_within_the_monte_carlo(case, drawn, got):
     robots, e_c = case[5], case[6]
     travel = sum(n * t for n, _, t in robots)
     obstacles = (drawn.energy_j - drawn.rounds * travel) / (2 * e_c * sum(n for n, _, _ in robots))
     assert within(drawn.rounds, got.rounds)
     assert within(drawn.recharges, got.recharges)
     assert within(obstacles, got.obstacles)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_the_expectation_is_within_the_monte_carlos_interval(name):
+    case = CASES[name]
+    drawn = simulate(case, list(CASES).index(name))
+    for method in METHODS:
+        assert_within_the_monte_carlo(case, drawn, expected(case, method))
 
 
 def test_the_mean_round_is_outside_the_interval_where_the_end_of_the_mission_cuts():
@@ -170,3 +183,70 @@ def test_with_endurance_energies_are_within_the_monte_carlos_interval():
     assert within(drawn.energy_j, team.energy_j)  # per round, per robot, per kind
     assert within(drawn.paper_energy_j, team.paper_energy_j)  # the paper's: e_t and the obstacles once
     assert team.paper_energy_j == pytest.approx(2500 + 2 * 1.0 * 150 + team.utility * 20)
+
+
+# Cases where both computations run (the original in under a second), each with several charges, so that the
+# convolution's passage from one charge to the next is exercised, and each unlike the others in what limits them.
+BOTH = {
+    # fixed, step, lam, t_n, recharge, packs, travel, e_c
+    "six observers, 100 m, 5-minute recharges": (21.0, 20.0, 0.125, 3600.0, 300.0, (2.7e5,), (3500.0,), 3000.0),
+    "obstacles cost no energy": (10.0, 4.0, 0.8, 300.0, 15.0, (5000.0,), (900.0,), 0.0),
+    "obstacles cost no time": (10.0, 0.0, 1.0, 200.0, 15.0, (4000.0,), (700.0,), 300.0),
+    "two kinds, the travel empties the packs": (5.0, 3.0, 0.5, 300.0, 10.0, (3000.0, 4000.0), (700.0, 1100.0), 150.0),
+    "many obstacles a round": (6.0, 1.0, 4.0, 200.0, 15.0, (12000.0,), (500.0,), 100.0),
+}
+
+
+@pytest.mark.parametrize("name", list(BOTH))
+def test_the_convolution_is_the_original_recursion(name):
+    want = expected_battery_rounds(*BOTH[name], method="cycles")
+    got = expected_battery_rounds(*BOTH[name], method="convolution")
+    assert (got.rounds, got.recharges, got.obstacles) == pytest.approx(
+        (want.rounds, want.recharges, want.obstacles), rel=1e-9, abs=1e-12)
+    assert want.recharges > 1
+
+
+def test_short_rounds_take_the_convolution_and_it_is_within_the_monte_carlos_interval():
+    # six observers of the default profile on a 1 m round: 2l/v + 1 = 1.2 s, so 3000 rounds fit in the hour and
+    # about 300 on a charge; the original recursion did not end on it (docs/theory.md, "Endurance")
+    case = (1.2, 20.0, 0.125, 3600.0, 1800.0, [(6, 2.7e5, 35.0)], 3000.0)
+    assert plan(*arguments(case)).method == "convolution"
+    got = expected(case)
+    assert got.recharges > 0.9 and got.rounds > 300
+    assert_within_the_monte_carlo(case, simulate(case, 7), got)
+
+
+def test_the_convolution_keeps_to_the_work_its_plan_bounds(monkeypatch):
+    # one-minute recharges: five charges; the plan bounds the FFTs the computation takes, counted here
+    args = (1.2, 20.0, 0.125, 3600.0, 60.0, (2.7e5,), (35.0,), 3000.0)
+    bound = plan(*args, full=True)
+    assert bound.charges >= 4
+    done = []
+
+    def counted(fft):
+        def call(a, s, *rest, **named):
+            done.append(float(s[0] * s[1]))
+            return fft(a, s, *rest, **named)
+        return call
+
+    monkeypatch.setattr(battery_rounds, "rfft2", counted(battery_rounds.rfft2))
+    monkeypatch.setattr(battery_rounds, "irfft2", counted(battery_rounds.irfft2))
+    got = expected_battery_rounds(*args, method="convolution")
+    assert got.recharges > 2
+    assert 0 < sum(n * math.log2(n + 1) for n in done) <= bound.convolution_work
+
+
+def test_past_the_limit_it_is_refused_before_either_computation_runs(monkeypatch):
+    # ten hours of 1 s rounds and 5-minute recharges: thousands of rounds on each of dozens of charges
+    args = (1.0, 20.0, 0.125, 36000.0, 300.0, (2.7e5,), (3.5e-4,), 3000.0)
+
+    def must_not_run(*_args, **_named):
+        raise AssertionError("ran")
+
+    monkeypatch.setattr(battery_rounds, "_by_cycle_starts", must_not_run)
+    monkeypatch.setattr(battery_rounds, "_by_convolution", must_not_run)
+    assert plan(*args).method == "refused"
+    with pytest.raises(TooCostly, match="the limits are"):
+        expected_battery_rounds(*args)
+    # a tenth of the horizon is within the limit: the refusal is of the size, not of the kind of team
+    assert plan(1.0, 20.0, 0.125, 3600.0, 300.0, (2.7e5,), (3.5e-4,), 3000.0).method == "convolution"

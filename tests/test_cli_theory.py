@@ -212,3 +212,31 @@ def test_a_team_that_rescues_nobody_gives_null_ratios_not_a_crash(tmp_path):
     assert rows["ehr_com"]["claim_holds_full_model"] is None
     tables = hrt("--profile", path, "--samples", "20")
     assert tables.returncode == 0 and "Traceback" not in tables.stderr
+
+
+def test_short_rounds_with_batteries_run_and_the_closed_form_meets_the_monte_carlo(tmp_path):
+    # a 1 m round: 3000 rounds of the observers fit in the hour, about 300 on a charge (this never ended before
+    # the convolution, docs/theory.md "Endurance")
+    path = _profile(tmp_path, "l_m = 200.0 ", "l_m = 1.0 ")
+    out = hrt("--profile", path, "--json", "--samples", "400")
+    assert out.returncode == 0, out.stderr
+    document = json.loads(out.stdout)
+    assert document["composition_with_endurance"]["best"] is not None
+    ho = next(row for row in document["monte_carlo"]["endurance"] if row["label"] == "ho")
+    rounds = ho["rounds"]
+    half = (rounds["ci_high"] - rounds["ci_low"]) / 2 / 1.959963984540054 * 3.29  # 3.29 standard errors
+    assert abs(rounds["paper"] - rounds["mc"]) <= half
+    assert rounds["paper"] < ho["rounds_without_batteries"] and ho["recharges"]["paper"] > 0.9
+
+
+def test_a_search_with_batteries_that_would_take_too_long_is_one_line_and_exit_2(tmp_path):
+    # ten hours of 1 s rounds with 5-minute recharges for the observers: refused before anything heavy runs
+    text = DEFAULT_TEXT.replace("l_m = 200.0 ", "l_m = 1e-6 ", 1).replace("t_n_s = 3600.0 ", "t_n_s = 36000.0 ", 1)
+    head, observer = text.split("[endurance.observer]")
+    assert "recharge_time_s = 1800.0" in observer
+    path = tmp_path / "profile.toml"
+    path.write_text(head + "[endurance.observer]" + observer.replace("recharge_time_s = 1800.0", "recharge_time_s = 300.0"),
+                    encoding="utf-8")
+    line = _refused(hrt("--profile", str(path), "--samples", "20"), str(path), "expected rounds with batteries",
+                    "observers", "mission.t_n_s", "mission.l_m", "the limit is")
+    assert line.startswith("hrt theory: error: ")

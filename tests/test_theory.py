@@ -364,3 +364,39 @@ def test_a_per_round_requirement_changes_the_best_composition_of_the_default_pro
             (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER), (c.carriers, c.suppliers, c.observers)))
             for c in free.candidates]
         assert per_mission[obs.index(True)] == max(per_mission)
+
+
+def test_the_default_profiles_search_with_batteries_keeps_the_original_recursion_and_short_rounds_do_not():
+    # the original recursion over cycle starts runs wherever it is cheap, so the default profile's numbers are the
+    # ones it gave before the convolution existed; on a 1 m round (thousands of rounds) it would not end
+    from hrt.profile import load_profile
+
+    p = load_profile()
+    kinds = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
+    compositions = [dict(zip(kinds, (x, y, p.team_size - x - y)))
+                    for x in range(p.team_size + 1) for y in range(p.team_size + 1 - x)]
+    assert {theory.endurance_plan(p.mission, p.robots, p.endurance, c).method for c in compositions} == {"cycles"}
+    short = dataclasses.replace(p.mission, l_m=1.0)
+    six_observers = dict(zip(kinds, (0, 0, p.team_size)))
+    assert theory.endurance_plan(short, p.robots, p.endurance, six_observers).method == "convolution"
+    assert theory.refused_endurance(short, p.robots, p.endurance, p.team_size) is None
+    # with batteries six observers lose rounds to their recharge, on short rounds too
+    lasting = theory.with_endurance(short, p.robots, p.endurance, six_observers)
+    assert 0.9 < lasting.recharges <= 1.0 + 1e-9
+    assert lasting.rounds < theory.composition_expectation(short, p.robots, six_observers).rounds
+
+
+def test_a_search_with_batteries_past_the_limit_names_its_costliest_team_and_each_team_refuses():
+    # ten hours of short rounds and 5-minute recharges for the observers: dozens of charges of thousands of rounds
+    from hrt.battery_rounds import TooCostly
+    from hrt.profile import load_profile
+
+    p = load_profile()
+    mission = dataclasses.replace(p.mission, l_m=1e-6, t_n_s=36000.0)
+    endurance = {**p.endurance, RobotKind.OBSERVER: dataclasses.replace(p.endurance[RobotKind.OBSERVER], recharge_time_s=300.0)}
+    counts, plan = theory.refused_endurance(mission, p.robots, endurance, p.team_size)
+    assert counts[RobotKind.OBSERVER] > 0 and plan.method == "refused"
+    with pytest.raises(TooCostly):
+        theory.with_endurance(mission, p.robots, endurance, counts)
+    with pytest.raises(ValueError):  # TooCostly is a ValueError, as the module's other refusals
+        theory.rescue_mission_problem(mission, p.robots, p.team_size, p.requirement, endurance=endurance)
