@@ -35,7 +35,8 @@ from hrt.capabilities import CAPABILITY_FIELDS, Capability, RobotKind
 # The composition search tries every (x, y, z) with x + y + z = N: (N+1)(N+2)/2 teams, about 0.6 s at N = 300;
 # with batteries (each team's exact expectation, hrt.battery_rounds) about 0.6 ms a team on the default profile,
 # so about 30 s at N = 300; short rounds cost more (docs/theory.md, "Endurance": cost), and a team whose
-# expectation would take more than about 20 s is refused (hrt.battery_rounds.TooCostly, endurance_plan).
+# expectation would take more than about 20 s is refused (hrt.battery_rounds.TooCostly, endurance_plan), as
+# hrt theory refuses a search past SEARCH_WORK_LIMIT (endurance_search_cost).
 MAX_TEAM_SIZE = 300
 
 # The rescue at the site takes "one unit time" (paper, before label time2). Times are in seconds, so: 1 s.
@@ -518,25 +519,49 @@ def endurance_plan(
     return plan(*_battery_rounds_args(mission, robots, endurance, counts))
 
 
-def refused_endurance(
+# The convolutions of one search with batteries together, in about nanoseconds of hrt.battery_rounds.plan's bound
+# (2 to 20 times their time): past it the command refuses the profile, as it does one team past that module's limit.
+SEARCH_WORK_LIMIT = 6e10
+
+
+@dataclass(frozen=True, slots=True)
+class SearchCost:
+    """What the search with batteries over ``team_size`` would cost, from the plans alone (about 20 us a team)."""
+
+    costliest: dict[RobotKind, int]  # the composition whose expectation would cost the most
+    plan: Plan  # its plan
+    convolution_work: float  # the bound of the search's convolutions together (Plan.convolution_work, summed)
+    convolutions: int  # compositions whose expectation is by convolution (the others by the original recursion)
+
+    @property
+    def refused(self) -> bool:
+        """Whether :func:`with_endurance` would refuse the costliest team (hrt.battery_rounds.TooCostly)."""
+        return self.plan.method == "refused"
+
+
+def endurance_search_cost(
     mission: Mission,
     robots: Mapping[RobotKind, Capability],
     endurance: Mapping[RobotKind, Endurance],
     team_size: int,
-) -> tuple[dict[RobotKind, int], Plan] | None:
-    """The composition of ``team_size`` whose :func:`with_endurance` would be the costliest of those refused
-    (:class:`hrt.battery_rounds.TooCostly`), with its plan; None when the search with batteries can run. Only plans
-    are computed (about 20 us a composition), so a caller can refuse before anything heavy runs."""
+) -> SearchCost:
+    """The cost of :func:`rescue_mission_problem` with ``endurance``, before anything heavy runs."""
     kinds = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
-    worst: tuple[dict[RobotKind, int], Plan] | None = None
+    costliest: tuple[float, dict[RobotKind, int], Plan] | None = None
+    work, convolutions = 0.0, 0
     for x, y in product(range(team_size + 1), repeat=2):
         if x + y > team_size:
             continue
         counts = dict(zip(kinds, (x, y, team_size - x - y)))
         p = endurance_plan(mission, robots, endurance, counts)
-        if p.method == "refused" and (worst is None or p.convolution_work > worst[1].convolution_work):
-            worst = (counts, p)
-    return worst
+        cost = p.cycle_work if p.method in ("cycles", "none") else p.convolution_work
+        if p.method in ("convolution", "refused"):
+            work += p.convolution_work
+            convolutions += 1
+        if costliest is None or cost > costliest[0]:
+            costliest = (cost, counts, p)
+    assert costliest is not None
+    return SearchCost(costliest[1], costliest[2], work, convolutions)
 
 
 def with_endurance(

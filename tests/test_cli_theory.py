@@ -240,3 +240,12 @@ def test_a_search_with_batteries_that_would_take_too_long_is_one_line_and_exit_2
     line = _refused(hrt("--profile", str(path), "--samples", "20"), str(path), "expected rounds with batteries",
                     "observers", "mission.t_n_s", "mission.l_m", "the limit is")
     assert line.startswith("hrt theory: error: ")
+
+
+def test_a_search_with_batteries_too_long_as_a_whole_is_one_line_and_exit_2(tmp_path):
+    # ten hours of 1 s rounds with the default recharges: each team within the limit, all 28 together not
+    text = DEFAULT_TEXT.replace("l_m = 200.0 ", "l_m = 1e-6 ", 1).replace("t_n_s = 3600.0 ", "t_n_s = 36000.0 ", 1)
+    path = tmp_path / "profile.toml"
+    path.write_text(text, encoding="utf-8")
+    _refused(hrt("--profile", str(path), "--samples", "20"), str(path), "compositions of 6 robots", "mission.t_n_s",
+             "mission.l_m", "the limit is 60 s")

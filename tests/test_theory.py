@@ -379,14 +379,16 @@ def test_the_default_profiles_search_with_batteries_keeps_the_original_recursion
     short = dataclasses.replace(p.mission, l_m=1.0)
     six_observers = dict(zip(kinds, (0, 0, p.team_size)))
     assert theory.endurance_plan(short, p.robots, p.endurance, six_observers).method == "convolution"
-    assert theory.refused_endurance(short, p.robots, p.endurance, p.team_size) is None
+    cost = theory.endurance_search_cost(short, p.robots, p.endurance, p.team_size)
+    assert not cost.refused and cost.convolution_work < theory.SEARCH_WORK_LIMIT and cost.convolutions >= 1
+    assert cost.costliest == six_observers
     # with batteries six observers lose rounds to their recharge, on short rounds too
     lasting = theory.with_endurance(short, p.robots, p.endurance, six_observers)
     assert 0.9 < lasting.recharges <= 1.0 + 1e-9
     assert lasting.rounds < theory.composition_expectation(short, p.robots, six_observers).rounds
 
 
-def test_a_search_with_batteries_past_the_limit_names_its_costliest_team_and_each_team_refuses():
+def test_a_search_with_batteries_past_the_limit_names_its_costliest_team_and_that_team_refuses():
     # ten hours of short rounds and 5-minute recharges for the observers: dozens of charges of thousands of rounds
     from hrt.battery_rounds import TooCostly
     from hrt.profile import load_profile
@@ -394,9 +396,24 @@ def test_a_search_with_batteries_past_the_limit_names_its_costliest_team_and_eac
     p = load_profile()
     mission = dataclasses.replace(p.mission, l_m=1e-6, t_n_s=36000.0)
     endurance = {**p.endurance, RobotKind.OBSERVER: dataclasses.replace(p.endurance[RobotKind.OBSERVER], recharge_time_s=300.0)}
-    counts, plan = theory.refused_endurance(mission, p.robots, endurance, p.team_size)
-    assert counts[RobotKind.OBSERVER] > 0 and plan.method == "refused"
+    cost = theory.endurance_search_cost(mission, p.robots, endurance, p.team_size)
+    assert cost.refused and cost.costliest[RobotKind.OBSERVER] > 0
     with pytest.raises(TooCostly):
-        theory.with_endurance(mission, p.robots, endurance, counts)
+        theory.with_endurance(mission, p.robots, endurance, cost.costliest)
     with pytest.raises(ValueError):  # TooCostly is a ValueError, as the module's other refusals
         theory.rescue_mission_problem(mission, p.robots, p.team_size, p.requirement, endurance=endurance)
+
+
+def test_a_search_with_batteries_whose_teams_are_each_within_the_limit_may_be_past_it_together():
+    # ten hours of 1 s rounds, the default 30-minute recharges: every team is within hrt.battery_rounds' limit, but
+    # all 28 by convolution are not within the search's
+    from hrt.profile import load_profile
+
+    p = load_profile()
+    mission = dataclasses.replace(p.mission, l_m=1e-6, t_n_s=36000.0)
+    cost = theory.endurance_search_cost(mission, p.robots, p.endurance, p.team_size)
+    assert not cost.refused and cost.convolutions == 28
+    assert cost.convolution_work > theory.SEARCH_WORK_LIMIT
+    # an hour of them is within it
+    hour = theory.endurance_search_cost(dataclasses.replace(mission, t_n_s=3600.0), p.robots, p.endurance, p.team_size)
+    assert hour.convolution_work < theory.SEARCH_WORK_LIMIT

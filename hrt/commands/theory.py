@@ -273,20 +273,26 @@ def _check_cost(profile: Profile, teams: dict[str, tuple[dict[RobotKind, int], t
 
 
 def _check_endurance_cost(profile: Profile) -> None:
-    """Refuse, before anything heavy runs, a search with batteries that one of its teams would make too long: the
-    exact expectation's cost grows with the rounds that fit in t_n (2l/v + 1 s and more each) and the recharges."""
-    refused = theory.refused_endurance(profile.mission, profile.robots, profile.endurance, profile.team_size)
-    if refused is None:
-        return
-    counts, p = refused
-    team = ", ".join(f"{n} {kind.value}{'s' if n != 1 else ''}" for kind, n in counts.items())
-    raise UserInputError(
-        f"{profile.source}: the expected rounds with batteries of the team of {team} would take up to about "
-        f"{p.convolution_work / 1e9:.3g} s and {p.convolution_bytes / 1e6:.0f} MB to compute ({p.n_max} rounds of "
-        f"{p.fixed_s:.3g} s or more fit in mission.t_n_s = {profile.mission.t_n_s:g} s, with up to {p.charges - 1} "
-        f"recharges); the limit is {battery_rounds.WORK_LIMIT / 1e9:g} s and {battery_rounds.MEMORY_LIMIT / 1e6:.0f} MB: "
-        f"lower mission.t_n_s or raise mission.l_m"
-    )
+    """Refuse, before anything heavy runs, a search with batteries that would take too long, or one of its teams:
+    the exact expectation's cost grows with the rounds that fit in t_n (2l/v + 1 s and more each) and the recharges."""
+    mission = profile.mission
+    cost = theory.endurance_search_cost(mission, profile.robots, profile.endurance, profile.team_size)
+    p = cost.plan
+    sizes = (f"{p.n_max} rounds of {p.fixed_s:.3g} s or more fit in mission.t_n_s = {mission.t_n_s:g} s, with up to "
+             f"{p.charges - 1} recharges")
+    if cost.refused:
+        team = ", ".join(f"{n} {kind.value}{'s' if n != 1 else ''}" for kind, n in cost.costliest.items())
+        raise UserInputError(
+            f"{profile.source}: the expected rounds with batteries of the team of {team} would take up to about "
+            f"{p.convolution_work / 1e9:.3g} s and {p.convolution_bytes / 1e6:.0f} MB to compute ({sizes}); the "
+            f"limit is {battery_rounds.WORK_LIMIT / 1e9:g} s and {battery_rounds.MEMORY_LIMIT / 1e6:.0f} MB: "
+            f"lower mission.t_n_s or raise mission.l_m")
+    if cost.convolution_work > theory.SEARCH_WORK_LIMIT:
+        raise UserInputError(
+            f"{profile.source}: the expected rounds with batteries of the {cost.convolutions} compositions of "
+            f"{profile.team_size} robots would take up to about {cost.convolution_work / 1e9:.3g} s to compute (the "
+            f"costliest: {sizes}); the limit is {theory.SEARCH_WORK_LIMIT / 1e9:g} s: lower mission.t_n_s or raise "
+            f"mission.l_m")
 
 
 def _estimate(estimate: montecarlo.Estimate, closed_form: float) -> EstimateRow:
