@@ -249,3 +249,21 @@ def test_a_search_with_batteries_too_long_as_a_whole_is_one_line_and_exit_2(tmp_
     path.write_text(text, encoding="utf-8")
     _refused(hrt("--profile", str(path), "--samples", "20"), str(path), "compositions of 6 robots", "mission.t_n_s",
              "mission.l_m", "the limit is 60 s")
+
+
+def test_few_samples_of_a_very_long_mission_with_batteries_are_refused_by_the_monte_carlos_guard(tmp_path):
+    # no obstacles and packs that never run out, over three years: the exact expectation is cheap, but the Monte
+    # Carlo with batteries goes round by round (millions of rounds, whatever the samples)
+    text = DEFAULT_TEXT
+    for old, new in (("n_obstacles = 30 ", "n_obstacles = 0 "), ("t_n_s = 3600.0 ", "t_n_s = 1e8 "),
+                     ("energy_j = 1.7e6 ", "energy_j = 1e12 "), ("energy_j = 1.4e6 ", "energy_j = 5e11 "),
+                     ("energy_j = 2.7e5 ", "energy_j = 1e11 ")):
+        assert old in text
+        text = text.replace(old, new, 1)
+    path = tmp_path / "profile.toml"
+    path.write_text(text, encoding="utf-8")
+    _refused(hrt("--profile", str(path), "--samples", "2"), "the Monte Carlo would draw", "lower --samples or mission.t_n_s")
+    # without the batteries the same missions are drawn in blocks, and run
+    path.write_text(text.split("[endurance.carrier]")[0], encoding="utf-8")
+    out = hrt("--profile", str(path), "--samples", "2", "--json")
+    assert out.returncode == 0, out.stderr

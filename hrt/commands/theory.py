@@ -32,6 +32,7 @@ DEFAULT_SEED = 1
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
 MAX_DRAWS = 3e8  # rounds drawn by one run; about 20 s on the project's machines
+ROUND_BY_ROUND = 600  # draws a round of the Monte Carlo with batteries costs besides its samples' (30 us of Python)
 C, S, O = RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER
 
 
@@ -260,14 +261,19 @@ def _rounds_row(check: montecarlo.RoundsCheck) -> RoundsRow:
 
 
 def _check_cost(profile: Profile, teams: dict[str, tuple[dict[RobotKind, int], theory.TeamExpectation]], samples: int) -> None:
-    """Refuse a Monte Carlo that would run for minutes: its cost is the rounds drawn, samples x t_n / E[T+1]."""
+    """Refuse a Monte Carlo that would run for minutes: its cost is the rounds drawn, samples x t_n / E[T+1].
+
+    With batteries the teams are drawn again, round by round (montecarlo.simulate_with_recharges: at most as many
+    rounds, since a recharge only costs time), and each of those rounds costs as much as :data:`ROUND_BY_ROUND`
+    more draws, whatever the samples: so few samples of a very long mission are refused too."""
     t_n = profile.mission.t_n_s
-    rounds = sum(t_n / (x.lam_s + theory.TACKLING_TIME_S) for _, x in teams.values())
+    team_rounds = sum(t_n / (x.lam_s + theory.TACKLING_TIME_S) for _, x in teams.values())
     sweep_t_n = montecarlo.sweep_horizon(t_n)
-    rounds += sum(sweep_t_n / (lam + theory.TACKLING_TIME_S) for lam in montecarlo.SWEEP_LAMBDAS_S)
-    if rounds * samples > MAX_DRAWS:
+    rounds = team_rounds + sum(sweep_t_n / (lam + theory.TACKLING_TIME_S) for lam in montecarlo.SWEEP_LAMBDAS_S)
+    draws = rounds * samples + (team_rounds * (samples + ROUND_BY_ROUND) if profile.endurance else 0.0)
+    if draws > MAX_DRAWS:
         raise UserInputError(
-            f"the Monte Carlo would draw about {rounds * samples:.2g} rounds (mission.t_n_s = {t_n:g}, --samples {samples}); "
+            f"the Monte Carlo would draw about {draws:.2g} rounds (mission.t_n_s = {t_n:g}, --samples {samples}); "
             f"the limit is {MAX_DRAWS:.0e}: lower --samples or mission.t_n_s"
         )
 
