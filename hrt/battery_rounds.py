@@ -102,7 +102,7 @@ MEMORY_LIMIT = 1e9  # and where its arrays stay below this many bytes
 class Plan:
     """The sizes of the computation and the work of each method, from the inputs alone (nothing heavy runs).
 
-    Work is in about nanoseconds of the project's 2-core machine (bench/bench_theory.py prints both). The
+    Work is in about nanoseconds of the project's 2-core machine (bench/bench_battery_rounds.py prints both). The
     original's is an estimate (measured: 0.5 to 3 times its time); the convolution's is a bound from above,
     computed on boxes of cycle starts that it keeps to, which are wider than the starts it meets (measured: 2 to
     20 times its time)."""
@@ -430,7 +430,7 @@ def _by_convolution(
 
     ``G[n0, S0, x]`` is the probability that a charge starts after round n0, with S0 obstacles met before it and x
     in its first round. What a start leads to depends on (n0, S0) only through the horizon, which is a bound on
-    the round's own (n, S) = (n0 + j, S0 + s_j): so, with ``E_x[j, c] = P(s_j = c, the charge lasts j rounds | x)``
+    the round's own (n, S) = (n0 + j, S0 + s_j): so, with ``E_x[j, c] = P(s_j = c, round j reached on it | x)``
     (a Poisson weight, zero where c > b_j), ``Z = sum_x G_x * E_x`` (``*`` the convolution over (n, S)) is the
     probability that round n is reached on a charge with S obstacles so far, and round n counts where
     ``S <= room(n)``. The obstacles are the same with ``E[X_j; s_j = c] = lam P(s_j - x = c - x - 1)`` for j >= 2.
