@@ -29,11 +29,14 @@ from dataclasses import dataclass, field
 from itertools import product
 from typing import Callable, Mapping
 
-from hrt.battery_rounds import expected_battery_rounds
+from hrt.battery_rounds import Plan, expected_battery_rounds, plan
 from hrt.capabilities import CAPABILITY_FIELDS, Capability, RobotKind
 
 # The composition search tries every (x, y, z) with x + y + z = N: (N+1)(N+2)/2 teams, about 0.6 s at N = 300;
-# with batteries (each team's exact expectation, hrt.battery_rounds) about 0.6 ms a team, so about 30 s at N = 300.
+# with batteries (each team's exact expectation, hrt.battery_rounds) about 0.6 ms a team on the default profile,
+# so about 30 s at N = 300; short rounds cost more (docs/theory.md, "Endurance": cost), and a team whose
+# expectation would take more than about 20 s is refused (hrt.battery_rounds.TooCostly, endurance_plan), as
+# hrt theory refuses a search past SEARCH_WORK_LIMIT (endurance_search_cost).
 MAX_TEAM_SIZE = 300
 
 # The rescue at the site takes "one unit time" (paper, before label time2). Times are in seconds, so: 1 s.
@@ -490,6 +493,77 @@ def robot_round_energy_j(mission: Mission, endurance: Endurance, encounters_per_
     return 2 * mission.l_m * endurance.energy_per_m_j + 2 * encounters_per_leg * mission.e_c_j
 
 
+def _battery_rounds_args(
+    mission: Mission,
+    robots: Mapping[RobotKind, Capability],
+    endurance: Mapping[RobotKind, Endurance],
+    counts: Mapping[RobotKind, int],
+) -> tuple:
+    """The arguments of :func:`hrt.battery_rounds.expected_battery_rounds` for a composition."""
+    paper = composition_expectation(mission, robots, counts)
+    present = [kind for kind, count in counts.items() if count > 0]
+    recharge_s = max(endurance[kind].recharge_time_s for kind in present)
+    travel_k = {k: 2 * mission.l_m * endurance[k].energy_per_m_j for k in present}
+    return (paper.travel_s + TACKLING_TIME_S, 2 * mission.t_c_s, paper.encounters_per_leg, mission.t_n_s, recharge_s,
+            [robots[k].energy_j for k in present], [travel_k[k] for k in present], mission.e_c_j)
+
+
+def endurance_plan(
+    mission: Mission,
+    robots: Mapping[RobotKind, Capability],
+    endurance: Mapping[RobotKind, Endurance],
+    counts: Mapping[RobotKind, int],
+) -> Plan:
+    """What :func:`with_endurance` would compute for a composition and what it would cost (nothing heavy runs):
+    ``.method == "refused"`` where it would raise :class:`hrt.battery_rounds.TooCostly`."""
+    return plan(*_battery_rounds_args(mission, robots, endurance, counts))
+
+
+# The convolutions of one search with batteries together, in about nanoseconds of hrt.battery_rounds.plan's bound
+# (2 to 20 times their time): past it the command refuses the profile, as it does one team past that module's limit.
+SEARCH_WORK_LIMIT = 6e10
+
+
+@dataclass(frozen=True, slots=True)
+class SearchCost:
+    """What the search with batteries over ``team_size`` would cost, from the plans alone (about 20 us a team)."""
+
+    costliest: dict[RobotKind, int]  # the composition whose expectation would cost the most
+    plan: Plan  # its plan
+    convolution_work: float  # the bound of the search's convolutions together (Plan.convolution_work, summed)
+    convolutions: int  # compositions whose expectation is by convolution (the others by the original recursion)
+
+    @property
+    def refused(self) -> bool:
+        """Whether :func:`with_endurance` would refuse the costliest team (hrt.battery_rounds.TooCostly)."""
+        return self.plan.method == "refused"
+
+
+def endurance_search_cost(
+    mission: Mission,
+    robots: Mapping[RobotKind, Capability],
+    endurance: Mapping[RobotKind, Endurance],
+    team_size: int,
+) -> SearchCost:
+    """The cost of :func:`rescue_mission_problem` with ``endurance``, before anything heavy runs."""
+    kinds = (RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER)
+    costliest: tuple[float, dict[RobotKind, int], Plan] | None = None
+    work, convolutions = 0.0, 0
+    for x, y in product(range(team_size + 1), repeat=2):
+        if x + y > team_size:
+            continue
+        counts = dict(zip(kinds, (x, y, team_size - x - y)))
+        p = endurance_plan(mission, robots, endurance, counts)
+        cost = p.cycle_work if p.method in ("cycles", "none") else p.convolution_work
+        if p.method in ("convolution", "refused"):
+            work += p.convolution_work
+            convolutions += 1
+        if costliest is None or cost > costliest[0]:
+            costliest = (cost, counts, p)
+    assert costliest is not None
+    return SearchCost(costliest[1], costliest[2], work, convolutions)
+
+
 def with_endurance(
     mission: Mission,
     robots: Mapping[RobotKind, Capability],
@@ -500,6 +574,7 @@ def with_endurance(
 
     Rounds, recharges and obstacles are the exact expectations of :func:`hrt.battery_rounds.expected_battery_rounds`;
     the energy is linear in them: ``E[rounds] sum_K n_K 2l e_K + 2 e_c (sum_K n_K) E[obstacles] + E[U] e_r``.
+    Raises :class:`hrt.battery_rounds.TooCostly` (a ValueError) where that would take too long (:func:`endurance_plan`).
     """
     paper = composition_expectation(mission, robots, counts)
     present = [kind for kind, count in counts.items() if count > 0]
@@ -507,9 +582,7 @@ def with_endurance(
     per_charge = min(math.floor(robots[kind].energy_j / need[kind]) if need[kind] > 0 else 10**9 for kind in present)
     recharge_s = max(endurance[kind].recharge_time_s for kind in present)
     travel_k = {k: 2 * mission.l_m * endurance[k].energy_per_m_j for k in present}
-    exact = expected_battery_rounds(paper.travel_s + TACKLING_TIME_S, 2 * mission.t_c_s, paper.encounters_per_leg,
-                                    mission.t_n_s, recharge_s, [robots[k].energy_j for k in present],
-                                    [travel_k[k] for k in present], mission.e_c_j)
+    exact = expected_battery_rounds(*_battery_rounds_args(mission, robots, endurance, counts))
     utility = exact.rounds * paper.rescued_per_round
     travel = exact.rounds * sum(counts[k] * travel_k[k] for k in present)
     energy = travel + 2 * mission.e_c_j * sum(counts[k] for k in present) * exact.obstacles + utility * mission.e_r_j
