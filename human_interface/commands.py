@@ -42,7 +42,8 @@ from dataclasses import dataclass, field
 
 from hrt.body import BodyMode
 from hrt.capabilities import RobotKind
-from hrt.messages import REQUEST_KINDS, VERBS, Command, HumanRequest, MissionConstants
+from hrt.messages import REQUEST_FIELD_KIND, REQUEST_KINDS, VERBS, Command, HumanRequest, MissionConstants
+from hrt.mission_script import option_refusal
 
 ALL = "all"
 KINDS: tuple[str, ...] = tuple(k.value for k in RobotKind)
@@ -55,7 +56,9 @@ MAX_WAIT_S = 3600.0
 DEFAULT_LOG_LINES = 10
 MAX_LOG_LINES = 1000
 MAX_UNITS = 1000
-REQUEST_OPTIONS = {"victim": "carry", "zone": "scout", "units": "supplies", "duration": "escort"}  # option -> its kind
+# option -> the kind of request it goes with: HumanRequest's optional fields (``duration`` for ``duration_s``),
+# the table scenario files are checked against too
+REQUEST_OPTIONS = {("duration" if name == "duration_s" else name): kind for name, kind in REQUEST_FIELD_KIND.items()}
 
 # name -> (usage, what it does); the order is the order of `help`.
 HELP: dict[str, tuple[str, str]] = {
@@ -375,8 +378,8 @@ def _request(args: list[str], roster: Roster, constants: MissionConstants | None
         key = key.lower()
         if key not in REQUEST_OPTIONS:
             raise _Bad(f"request: unknown option {key!r} (options: {', '.join(REQUEST_OPTIONS)})")
-        if REQUEST_OPTIONS[key] != kind:
-            raise _Bad(f"request: {key} goes with {REQUEST_OPTIONS[key]}, not {kind}")
+        if refusal := option_refusal(key, kind, REQUEST_OPTIONS):
+            raise _Bad(f"request: {refusal}")
         if key in options:
             raise _Bad(f"request: {key} given twice")
         options[key] = value
