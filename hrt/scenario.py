@@ -202,7 +202,9 @@ def check_simulation(sim: SimulationSpec, where: str) -> None:
 
 
 def check_world(world: WorldSpec, where: str) -> None:
-    """What the field types cannot say: every rectangle has its minimum below its maximum."""
+    """What the field types cannot say: every rectangle has its minimum below its maximum, and every victim site
+    (a building where victims lie) is in the rescue area: the victims are drawn around the sites and kept in the
+    rescue area, so those of a site outside it would all lie on its edge."""
     for name in ("area", "rescue_area"):
         rect = getattr(world, name)
         for axis in ("x", "y"):
@@ -210,6 +212,12 @@ def check_world(world: WorldSpec, where: str) -> None:
             if not low < high:
                 raise UserInputError(
                     f"{where}: world.{name}: {axis}_min_m ({low:g}) must be below {axis}_max_m ({high:g})")
+    r = world.rescue_area
+    for k, (x, y) in enumerate(world.victim_sites):
+        if not (r.x_min_m <= x <= r.x_max_m and r.y_min_m <= y <= r.y_max_m):
+            raise UserInputError(
+                f"{where}: world.victim_sites[{k}]: ({x:g}, {y:g}) is outside the rescue area "
+                f"(x {r.x_min_m:g}..{r.x_max_m:g}, y {r.y_min_m:g}..{r.y_max_m:g}), where the victims lie")
 
 
 def packaged_names(folder: str) -> list[str]:

@@ -25,6 +25,15 @@ def test_a_scenario_file_may_name_a_map_next_to_it(tmp_path):
     assert scenario.world.victims == 7 and scenario.map_name == "mine"
 
 
+def test_a_victim_site_outside_the_rescue_area_is_named(tmp_path):
+    paper_map = (resources.files("hrt") / "data" / "maps" / "paper.toml").read_text()
+    first_site = paper_map.split("victim_sites = [", 1)[1].split("]", 1)[0].split("[", 1)[1]
+    (tmp_path / "far.toml").write_text(paper_map.replace(first_site, "500.0, 500.0", 1))
+    (tmp_path / "s.toml").write_text('name = "s"\nmap = "far.toml"\n[team]\nobserver = 2\n')
+    with pytest.raises(UserInputError, match=r"victim_sites\[0\]: \(500, 500\) is outside the rescue area \(x -25"):
+        load_scenario(str(tmp_path / "s.toml"))
+
+
 def test_unknown_map_and_unknown_fields_are_named():
     with pytest.raises(UserInputError, match="unknown map 'atlantis'"):
         parse_scenario('name = "x"\nmap = "atlantis"\n[team]\ncarrier = 1\n', "x.toml")
