@@ -27,3 +27,19 @@ def test_states_of_robots_the_mission_does_not_have_or_on_another_robots_key_are
     anyone = MissionWatch()  # not told the roster: every state is a robot's
     anyone.on_state(keys.robot_state("zz01"), state("zz01", 0.0, 0.0))
     assert sorted(report(anyone, {})["robots"]) == ["zz01"] and report(anyone, {})["states_ignored"] == {}
+
+
+def test_the_printed_report_cuts_no_cell_off_a_terminal(capsys, monkeypatch):
+    from hrt.commands.mission import _print_report
+
+    monkeypatch.delenv("COLUMNS", raising=False)
+    watch = MissionWatch(robot_ids=frozenset({"o000"}))
+    watch.on_state(keys.robot_state("o000"), RobotState(
+        robot_id="o000", kind="observer", team="t0", stamp_s=0.0, x_m=0.0, y_m=0.0, z_m=10.0, vx_m_s=0.0,
+        vy_m_s=0.0, energy_fraction=1.0, body_mode="moving", operator_mode="", need="", task="", load=0, award=None,
+        rounds=12))
+    _print_report({**report(watch, {}), "victims": 130})
+    printed = capsys.readouterr().out
+    for whole in ("observer", "recharges", "commands obeyed", "distance (m)", "energy (%)", "o000"):
+        assert whole in printed, whole
+    assert "…" not in printed

@@ -425,10 +425,11 @@ def _status_view(args, watch, scenario, real):
 
 
 def _print_report(doc: dict) -> None:
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    from hrt.output import print_table, stdout_console
+
+    console = stdout_console()
     epr = doc["energy_per_rescued"]
     table = Table(title=f"mission report: {doc['rescued']} of {doc['victims']} rescued, energy per rescued "
                         f"{'-' if epr is None else f'{epr:.2f}'} % of a battery ({doc['end']})")
@@ -437,15 +438,16 @@ def _print_report(doc: dict) -> None:
     for robot_id, r in doc["robots"].items():
         table.add_row(robot_id, r["kind"], f"{r['distance_m']:.0f}", f"{r['energy_percent']:.1f}", str(r["rounds"]),
                       str(r["recharges"]), str(r["rescued"]), str(r["commands_obeyed"]))
-    console.print(table)
+    print_table(console, table)
 
 
 def _lockstep_report(args, failed, interrupted) -> int:
     import json
     import sys
 
-    from rich.console import Console
     from rich.table import Table
+
+    from hrt.output import print_table, stdout_console
 
     path = args.out / "world_results.json"
     if not path.exists():
@@ -460,7 +462,7 @@ def _lockstep_report(args, failed, interrupted) -> int:
     table.add_column("value", justify="right")
     for key, value in trial.items():
         table.add_row(key, str(value))
-    Console().print(table)
+    print_table(stdout_console(), table)
     print(f"wrote {args.out / 'results.json'}", file=sys.stderr)
     return 130 if interrupted else (1 if failed is not None or document["end"] != "duration reached" else 0)
 
