@@ -114,6 +114,8 @@ class LogSummary:
 
 # events whose ``robot_id`` names a person, not a robot (hrt.human_side: who walked, asked, was refused, is in danger)
 PERSON_EVENTS = frozenset({"walk", "danger", "safe", "request", "request_refused"})
+# ... of which these may name someone the mission does not have (a request for an unknown person, refused)
+_MAYBE_NOBODY = frozenset({"request_refused"})
 
 
 def summarise(read: LogRead) -> LogSummary:
@@ -123,7 +125,7 @@ def summarise(read: LogRead) -> LogSummary:
     robots = set()
     people = set()
     for e in read.events:
-        if e.robot_id:
+        if e.robot_id and e.event not in _MAYBE_NOBODY:
             (people if e.event in PERSON_EVENTS else robots).add(e.robot_id)
         if e.event == "drop_off":
             rescued_by[e.robot_id] += e.count

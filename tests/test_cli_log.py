@@ -29,6 +29,8 @@ def test_a_log_is_summarised_with_its_robots_and_its_people_apart(tmp_path):
         MissionEvent(event="pick_up", stamp_s=10.0, robot_id="c000", victims=(4,)),
         MissionEvent(event="pick_up", stamp_s=12.0, robot_id="c000", victims=(7,)),
         MissionEvent(event="danger", stamp_s=14.0, robot_id="medic1"),
+        # a tool asked for someone the mission does not have: refused, and not one of its people for that
+        MissionEvent(event="request_refused", stamp_s=15.0, robot_id="nobody", detail="t1: unknown person 'nobody'"),
         MissionEvent(event="drop_off", stamp_s=40.0, robot_id="c000", victims=(4, 7), count=2),
     ])
     with open(path, "ab") as f:
@@ -38,7 +40,7 @@ def test_a_log_is_summarised_with_its_robots_and_its_people_apart(tmp_path):
     summary = json.loads(out.stdout)
     assert summary["robots"] == ["c000"] and summary["people"] == ["medic1"]
     assert summary["rescued"] == 2 and summary["picked_up_by"] == {"c000": 2}
-    assert summary["by_type"]["pick_up"] == 2 and summary["bad_lines"] == [8]
+    assert summary["by_type"]["pick_up"] == 2 and summary["bad_lines"] == [9]
     assert (summary["first_s"], summary["last_s"]) == (0.0, 40.0)
     table = hrt_log(str(path))
     assert table.returncode == 0 and "people: medic1" in table.stdout and "2 rescued" in table.stdout

@@ -1,5 +1,6 @@
 """``hrt log FILE``: what a mission log says: events by type, rescued, per robot its pick-ups and rescues, and the
-people who walked, asked or were in danger."""
+people who walked, asked or were in danger (a refused request alone does not make someone one: it may name a person
+the mission does not have)."""
 
 from __future__ import annotations
 
