@@ -40,6 +40,7 @@ from human_interface.commands import (
 from human_interface.snapshot import MissionSnapshot
 
 CONSTANTS_TIMEOUT_S = 0.5
+PEOPLE_WAIT_S = 1.0  # a request line waits this long for the first person's state (the world sends them at 2 Hz)
 RECONNECT_EVERY_S = 2.0
 
 # what the console watches: key -> the type it carries
@@ -158,6 +159,15 @@ class OperatorSession:
         if isinstance(reply, TeamAssignment) and self.snapshot.assignment is None:
             self.snapshot.take(reply)
 
+    def _await_people(self) -> None:
+        """People are known only from their states (``human/<id>/state``): a request line when none has been heard
+        yet waits up to PEOPLE_WAIT_S real seconds for one, so that a script may start with a request."""
+        step_s = 0.05
+        for _ in range(round(PEOPLE_WAIT_S / step_s)):
+            if self.snapshot.people or self.bus is None:
+                return
+            self.bus.pump(timeout_s=step_s)
+
     def _constants(self) -> MissionConstants | None:
         if self.snapshot.constants is None and self.bus is not None:
             reply = self.bus.request(keys.WORLD_CONSTANTS, ConstantsRequest(robot_id=self.operator), CONSTANTS_TIMEOUT_S)
@@ -207,6 +217,8 @@ class OperatorSession:
             return BAD
         if first:
             self._ask_team()
+        if first == "request":
+            self._await_people()
         constants = self._constants() if first in ("goto", "request") else self.snapshot.constants
         parsed = parse(line, self.roster(), constants)
         if parsed is None:

@@ -154,3 +154,21 @@ def test_a_session_sends_a_request_on_the_persons_key_and_shows_each_reply_to_it
     bus.pump()
     assert session.execute("why c1") == DONE
     assert lines[-3].startswith("why c1 at 4.0 s")
+
+
+def test_a_request_line_before_any_persons_state_waits_for_one_then_is_sent():
+    clock = LockstepClock()
+    bus = InMemoryBus(clock=clock)
+    lines: list[str] = []
+    session = OperatorSession(bus, "alice", lines.append, constants=CONSTANTS, clock=clock)
+    sent: list[HumanRequest] = []
+    bus.subscribe(keys.ALL_HUMAN_REQUESTS, lambda key, r: sent.append(r))
+    bus.publish(keys.human_state("medic1"), person())  # on its way: not yet taken in by the console
+    assert not session.snapshot.people
+    assert session.execute("request medic1 supplies units 2") == DONE  # the first line of a script, say
+    bus.pump()
+    assert [(r.human_id, r.kind, r.units) for r in sent] == [("medic1", "supplies", 2)]
+    # a mission without people: the line still waits only so long, then is refused in one line
+    lonely = OperatorSession(InMemoryBus(clock=clock), "alice", lines.append, constants=CONSTANTS, clock=clock)
+    assert lonely.execute("request medic1 supplies") == BAD
+    assert lines[-1].startswith("request: unknown person 'medic1' (no person seen yet")
