@@ -255,7 +255,10 @@ def check(assertion: Assertion, outcome: Outcome, tolerance_s: float = 0.0) -> V
             return Verdict(text, False, "; ".join(late))
         served = [r for r in outcome.requests if r.served_s is not None]
         worst = max((r.served_s - r.made_s for r in served), default=0.0)
-        return Verdict(text, True, f"{len(served)} of {len(outcome.requests)} served, slowest in {worst:.1f} s")
+        # an unserved request whose time was not up when the mission ended is not late: say so, not only "1 of 2"
+        open_ = len(outcome.requests) - len(served)
+        still = f" ({open_} still within {assertion.within_s:g} s of being made at the end)" if open_ else ""
+        return Verdict(text, True, f"{len(served)} of {len(outcome.requests)} served{still}, slowest in {worst:.1f} s")
     raise TypeError(f"not an assertion: {assertion!r}")
 
 

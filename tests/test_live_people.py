@@ -98,6 +98,20 @@ def test_a_live_assertion_allows_the_documented_tolerance_and_no_more():
     assert not check(served, outcome, tolerance_s=0.5).passed  # served 60.9 s after it was made
 
 
+def test_a_request_unserved_at_the_end_fails_only_once_its_time_was_up_and_the_verdict_says_which():
+    from hrt.mission_script import Outcome, RequestsServed, RequestTimes, check
+
+    served = RequestsServed(within_s=60.0)
+    first = RequestTimes("r1", "medic1", "carry", 10.0, served_s=12.5)
+    # made 30 s before the end: its 60 s were not up, so it is not late
+    young = Outcome(duration_s=100.0, rescued=0, requests=[first, RequestTimes("r2", "medic1", "scout", 70.0)])
+    verdict = check(served, young)
+    assert verdict.passed
+    assert verdict.detail == "1 of 2 served (1 still within 60 s of being made at the end), slowest in 2.5 s"
+    old = Outcome(duration_s=100.0, rescued=0, requests=[first, RequestTimes("r2", "medic1", "scout", 30.0)])
+    assert not check(served, old).passed and check(served, old).detail == "r2 (scout, made at 30 s) not served"
+
+
 def test_scripted_operator_commands_go_out_once_each_when_their_time_comes():
     from hrt.mission_script import CommandPlayer
     from hrt.scenario import ScriptedCommand
