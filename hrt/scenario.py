@@ -394,6 +394,11 @@ def check_script(scenario: Scenario, where: str) -> None:
             raise UserInputError(f"{where}: zones[{k}]: name {zone.name!r} is empty or given twice")
         if not (zone.x_min_m < zone.x_max_m and zone.y_min_m < zone.y_max_m):
             raise UserInputError(f"{where}: zones[{k}] ({zone.name}): each minimum must be below its maximum")
+        a = world.area
+        if zone.x_max_m <= a.x_min_m or zone.x_min_m >= a.x_max_m or zone.y_max_m <= a.y_min_m or zone.y_min_m >= a.y_max_m:
+            # nobody could scout it: a request for it would wait for ever
+            raise UserInputError(f"{where}: zones[{k}] ({zone.name}): lies wholly outside the mission area "
+                                 f"x {a.x_min_m:g}..{a.x_max_m:g}, y {a.y_min_m:g}..{a.y_max_m:g}")
         zones.add(zone.name)
 
     def person(table: str, k: int, human: str) -> None:

@@ -208,6 +208,8 @@ y_max_m = 70.0
      "faults[0] (link of c000): energy_fraction goes with drain, not link"),
     ('[[faults]]\nat_s = 5.0\nrobot = "c000"\nkind = "fail"\nduration_s = 20.0',
      "faults[0] (fail of c000): duration_s goes with link, not fail"),
+    ('[[zones]]\nname = "far"\nx_min_m = 1000.0\nx_max_m = 2000.0\ny_min_m = 0.0\ny_max_m = 10.0',
+     "zones[1] (far): lies wholly outside the mission area x -40..40, y -10..80"),
 ])
 def test_a_bad_mission_file_is_refused_with_one_line_naming_it(table, message):
     with pytest.raises(UserInputError) as info:
