@@ -1,7 +1,8 @@
 """The console's engine: it runs parsed commands against a mission over a bus, without any terminal.
 
 An :class:`OperatorSession` subscribes to what the operator watches (robot states, trees and acks, the log, the
-score, victim reports) into a :class:`~human_interface.snapshot.MissionSnapshot`, sends orders on
+score, victim reports, the team assignment, which it also asks the world for so that it knows every robot of the
+mission before their states arrive) into a :class:`~human_interface.snapshot.MissionSnapshot`, sends orders on
 ``robot/<target>/cmd`` with the operator's name and a fresh command id, and writes every line the operator
 should read through ``emit``: each ack as it comes (accepted / rejected with the reason / done, per robot), one
 line per command whose targeted robots stay silent past ``ack_timeout_s``, and the answers to views. In a mission
