@@ -21,7 +21,7 @@ from pathlib import Path
 import msgspec
 
 from hrt.clock import Clock
-from hrt.messages import MissionEvent
+from hrt.messages import Ack, MissionEvent
 
 _encoder = msgspec.json.Encoder()
 _decoder = msgspec.json.Decoder(MissionEvent)
@@ -87,6 +87,15 @@ def read_log(path: str | Path) -> LogRead:
             except (msgspec.DecodeError, msgspec.ValidationError):
                 bad.append(number)
     return LogRead(events, bad)
+
+
+def ack_event(ack: Ack, stamp_s: float) -> MissionEvent:
+    """A robot's answer to a command as a line of the log (event ``ack``): who answered which command how, by
+    which operator, and ``count`` 1 for an accepted one (what :func:`commands_obeyed` counts)."""
+    return MissionEvent(event="ack", stamp_s=stamp_s, robot_id=ack.robot_id,
+                        detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
+                               + (f": {ack.reason}" if ack.reason else ""),
+                        count=int(ack.status == "accepted"))
 
 
 def commands_obeyed(events: list[MissionEvent]) -> Counter[str]:

@@ -37,6 +37,7 @@ from hrt.bus import Bus, Callback, Subscription
 from hrt.human_side import HumanSide, SafetyMonitor, arbiter_for
 from hrt.kinematics import CHARGING, FAULT
 from hrt.messages import MissionEvent, TaskOrder, TeamAssignment
+from hrt.mission_log import ack_event
 from hrt.mission_script import Outcome, check, largest_asserted_distance
 from hrt.operator import NONE
 
@@ -166,10 +167,7 @@ class TeamSession:
 
     def _on_ack(self, key: str, ack) -> None:
         # into the log only, as the world service does live (the ack itself is on the bus already)
-        self.log.append(MissionEvent(event="ack", stamp_s=self.clock.now_s(), robot_id=ack.robot_id,
-                                     detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
-                                            + (f": {ack.reason}" if ack.reason else ""),
-                                     count=int(ack.status == "accepted")))
+        self.log.append(ack_event(ack, self.clock.now_s()))
 
     def reaches(self, index: int) -> bool:
         """The robot's radio is up (what reaches the bus reaches it)."""

@@ -52,7 +52,7 @@ from hrt.messages import (
     Ack, ConstantsRequest, MissionEnd, MissionEvent, MissionStart, RobotState, RuleReply, RuleRequest, Score,
     SenseRequest, TeamAssignment,
 )
-from hrt.mission_log import MissionLog
+from hrt.mission_log import MissionLog, ack_event
 from hrt.negotiation import CollisionMonitor, TaskMarket
 from hrt.scenario import Scenario
 from hrt.world import RuleResult, VictimStatus, World
@@ -290,10 +290,7 @@ class WorldService:
             return
         # into the file only: the ack itself is on the bus already (robot/<id>/ack), and a command to fifty robots
         # would otherwise put a hundred more messages on the router while the acks are on their way to the operator
-        self.log_event(MissionEvent(event="ack", stamp_s=self.clock.now_s(), robot_id=ack.robot_id,
-                                    detail=f"{ack.command_id} {ack.verb} {ack.status} by {ack.operator or '?'}"
-                                           + (f": {ack.reason}" if ack.reason else ""),
-                                    count=int(ack.status == "accepted")), publish=False)
+        self.log_event(ack_event(ack, self.clock.now_s()), publish=False)
 
     def _on_others_event(self, key: str, envelope) -> None:
         """What other nodes say on the log (the launcher's count of refused commands, a robot's word) goes into
