@@ -214,7 +214,7 @@ def check_world(world: WorldSpec, where: str) -> None:
                     f"{where}: world.{name}: {axis}_min_m ({low:g}) must be below {axis}_max_m ({high:g})")
     r = world.rescue_area
     for k, (x, y) in enumerate(world.victim_sites):
-        if not (r.x_min_m <= x <= r.x_max_m and r.y_min_m <= y <= r.y_max_m):
+        if not r.contains(x, y):
             raise UserInputError(
                 f"{where}: world.victim_sites[{k}]: ({x:g}, {y:g}) is outside the rescue area "
                 f"(x {r.x_min_m:g}..{r.x_max_m:g}, y {r.y_min_m:g}..{r.y_max_m:g}), where the victims lie")
@@ -359,10 +359,6 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
-def _inside(area, x_m: float, y_m: float) -> bool:
-    return area.x_min_m <= x_m <= area.x_max_m and area.y_min_m <= y_m <= area.y_max_m
-
-
 def _check_before_end(table: str, k: int, at_s: float, scenario: Scenario, where: str) -> None:
     """An entry at or after the end of the mission would never happen: refused, naming the mission's duration."""
     end_s = scenario.simulation.duration_s
@@ -383,7 +379,7 @@ def check_script(scenario: Scenario, where: str) -> None:
             raise UserInputError(f"{where}: humans[{k}]: {exc}") from None
         if human.id in people or human.id in robots or human.id in {kind.value for kind in RobotKind} | {"all"}:
             raise UserInputError(f"{where}: humans[{k}]: id {human.id!r} is already taken")
-        if not _inside(world.area, human.x_m, human.y_m):
+        if not world.area.contains(human.x_m, human.y_m):
             raise UserInputError(f"{where}: humans[{k}] ({human.id}): ({human.x_m:g}, {human.y_m:g}) is outside the mission area")
         if any(math.hypot(human.x_m - z.x_m, human.y_m - z.y_m) <= z.radius_m for z in world.hazards):
             raise UserInputError(f"{where}: humans[{k}] ({human.id}): starts inside a hazard")
@@ -408,7 +404,7 @@ def check_script(scenario: Scenario, where: str) -> None:
 
     for k, walk in enumerate(scenario.walks):
         person("walks", k, walk.human)
-        if not _inside(world.area, walk.x_m, walk.y_m):
+        if not world.area.contains(walk.x_m, walk.y_m):
             raise UserInputError(f"{where}: walks[{k}]: ({walk.x_m:g}, {walk.y_m:g}) is outside the mission area")
         _check_before_end("walks", k, walk.at_s, scenario, where)
     for k, request in enumerate(scenario.requests):
