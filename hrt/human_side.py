@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+import msgspec
 import numpy as np
 
 from hrt import keys
@@ -32,11 +33,25 @@ from hrt.arbiter import (HUMAN_REQUEST, HUMAN_SAFETY, Arbiter, Decision, Mission
 from hrt.bus import Bus
 from hrt.clock import Clock
 from hrt.humans import HumanCrew
-from hrt.messages import ArbiterRecord, HumanRequest, MissionEvent, RequestStatus, TaskOrder, TeamAssignment
-from hrt.mission_script import Close, RequestTimes
+from hrt.messages import (
+    REQUEST_FIELD_KIND, ArbiterRecord, HumanRequest, MissionEvent, RequestStatus, TaskOrder, TeamAssignment,
+)
+from hrt.mission_script import Close, RequestTimes, option_refusal
 from hrt.scenario import Scenario, request_refusal
 from hrt.team_formation import Candidate
 from hrt.world import VictimStatus, World
+
+_REQUEST_DEFAULTS = {f.name: f.default for f in msgspec.structs.fields(HumanRequest)}
+
+
+def _option_of_another_kind(request: HumanRequest) -> str:
+    """Why ``request`` carries an option of another kind of request ("" when it does not), as a scenario file and
+    the console are told. A decoded message cannot tell a field left out from one given its default, so only an
+    option that differs from its default counts (a default one asks for nothing)."""
+    for name, owner in REQUEST_FIELD_KIND.items():
+        if owner != request.kind and getattr(request, name) != _REQUEST_DEFAULTS[name]:
+            return option_refusal(name, request.kind, REQUEST_FIELD_KIND)
+    return ""
 
 
 def arbiter_for(scenario: Scenario, recharge_below: float) -> Arbiter:
@@ -155,10 +170,14 @@ class HumanSide:
             self.refuse(request, f"unknown person {request.human_id!r}" if asked == request.human_id else
                         f"a request for {request.human_id!r} on {asked!r}'s key", asked)
             return
+        if not request.request_id:
+            self.refuse(request, "a request needs a request id (its replies are known by it)")
+            return
         if request.request_id in self.requests or any(t.request_id == request.request_id for t in self.request_times):
             self.refuse(request, f"request id {request.request_id!r} already used")
             return
-        reason = request_refusal(self.scenario, request.kind, request.victim, request.zone)
+        reason = _option_of_another_kind(request) or request_refusal(self.scenario, request.kind, request.victim,
+                                                                    request.zone)
         victim = request.victim
         if not reason and request.kind == "supplies" and request.units < 1:
             reason = f"units must be at least 1, got {request.units}"

@@ -414,13 +414,14 @@ REQUEST_KINDS: tuple[str, ...] = ("supplies", "carry", "scout", "escort")
 REQUEST_FIELD_KIND: dict[str, str] = {"victim": "carry", "zone": "scout", "units": "supplies", "duration_s": "escort"}
 
 
+
 class HumanRequest(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """A person asks the robots for help (``human/<id>/request``): bring supplies to me, carry this victim,
     scout zone Z, escort me. The needs arbiter answers on ``human/<id>/reply`` (:class:`RequestStatus`)."""
 
     SCHEMA: ClassVar[str] = "hrt.human_request/1"
-    request_id: str
-    human_id: str
+    request_id: CommandText  # the world logs it and every reply echoes it: bounded like a command's id
+    human_id: CommandText
     kind: RequestKind
     victim: int | None = None  # carry: the victim's id (None: the waiting victim nearest to the person)
     zone: str = ""  # scout: a zone the scenario names

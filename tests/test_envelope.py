@@ -163,3 +163,17 @@ def test_a_command_whose_names_would_swell_every_ack_and_the_log_is_refused_on_t
         assert refused.value.kind == "bad data" and f"$.{field}" in refused.value.reason
     with pytest.raises(EnvelopeError):  # a sender finds out at once
         codec.encode(Command(command_id="x1", verb="pause", target="all", operator="a" * 129), "tool", 0.0, 1)
+
+
+def test_a_request_whose_ids_would_swell_every_reply_and_the_log_is_refused_on_the_way_in():
+    from hrt.messages import MESSAGE_TYPES
+
+    codec = EnvelopeCodec(MESSAGE_TYPES)
+    data = {"request_id": "r" * 128, "human_id": "medic1", "kind": "escort"}
+    request = {"schema": "hrt.human_request/1", "sender": "tool", "stamp_s": 0.0, "seq": 1, "data": data}
+    assert codec.decode(json.dumps(request).encode()).data.request_id == "r" * 128
+    for field in ("request_id", "human_id"):
+        swollen = {**request, "data": {**data, field: "r" * 129}}
+        with pytest.raises(EnvelopeError) as refused:
+            codec.decode(json.dumps(swollen).encode())
+        assert refused.value.kind == "bad data" and f"$.{field}" in refused.value.reason

@@ -285,6 +285,26 @@ def test_a_bad_live_request_is_refused_with_a_reason_and_the_mission_goes_on():
     assert result.rescued > 0 and result.requests == 1 and result.requests_refused == 3
 
 
+def test_a_live_request_with_an_option_of_another_kind_or_no_id_is_refused_as_a_scenario_file_would_be():
+    trial = Trial(parse_scenario(BASE, "ok.toml").with_duration(30.0), 0)
+    replies: list[RequestStatus] = []
+    trial.bus.subscribe(keys.ALL_HUMAN_REPLIES, lambda key, status: replies.append(status))
+    trial.decide()
+    for request in (HumanRequest("y1", "medic1", "escort", zone="north"),
+                    HumanRequest("y2", "medic1", "scout", zone="north", units=3),
+                    HumanRequest("y3", "medic1", "escort", victim=2),
+                    HumanRequest("", "medic1", "escort"),
+                    HumanRequest("y5", "medic1", "escort", units=1)):  # its default: it asks for nothing
+        trial.bus.publish(keys.human_request("medic1"), request)
+    trial.run()
+    answers = {r.request_id: (r.status, r.reason) for r in replies if r.status in ("refused", "accepted")}
+    assert answers == {"y1": ("refused", "zone goes with scout, not escort"),
+                       "y2": ("refused", "units goes with supplies, not scout"),
+                       "y3": ("refused", "victim goes with carry, not escort"),
+                       "": ("refused", "a request needs a request id (its replies are known by it)"),
+                       "y5": ("accepted", "")}
+
+
 def test_the_responder_experiment_scenarios_have_0_1_and_3_people():
     for n in (0, 1, 3):
         scenario = load_scenario(f"humans-{n}")
