@@ -16,7 +16,11 @@ Request/reply. :meth:`~ZenohBus.serve` declares a queryable; its handler runs in
 A handler that raises answers with an error reply and is logged; the service carries on. :meth:`~ZenohBus.request`
 is a ``session.get`` carrying the request's envelope; it blocks at most ``timeout_s`` (real seconds), serving this
 bus's own queued requests meanwhile (so a process may ask its own service), and returns None when no valid reply
-came. Samples that arrive during a request wait, in order, for the next pump.
+came. Samples that arrive during a request wait, in order, for the next pump -- except, in a request made with
+``deliver_urgent=True``, for subscriptions made ``urgent=True``: those get their samples while the request waits.
+A robot's commands are urgent and its sensing is asked that way (:class:`hrt.world_client.BusWorld`), before
+its tick: a ``pause`` is then obeyed and acknowledged while the robot waits for the world, not after its
+decision. Such a subscription's callback runs inside ``request``; it must not ask anything itself.
 """
 
 from __future__ import annotations
@@ -47,8 +51,9 @@ NO_REPLY = "no reply"
 HANDLER_ERROR = "handler error"
 UNEXPECTED_TYPE = "unexpected type"
 
-# Inbox items are tuples whose first element says what they are.
-_SAMPLE, _QUERY, _REPLY, _DONE, _CALL = range(5)
+# Inbox items are tuples whose first element says what they are. _REST: a sample already delivered to its urgent
+# subscriptions during a request, kept (decoded) for the others.
+_SAMPLE, _QUERY, _REPLY, _DONE, _CALL, _REST = range(6)
 
 
 def _is_timeout(reply: zenoh.Reply) -> bool:
@@ -74,6 +79,9 @@ class _WireSubscriber:
     subscriptions: list["ZenohSubscription"] = field(default_factory=list)
     subscriber: Any = None
 
+    def urgent(self) -> bool:
+        return any(s.urgent and s.open for s in self.subscriptions)
+
 
 @dataclass(eq=False)  # each subscription is itself: two with the same callback are still two
 class ZenohSubscription:
@@ -86,6 +94,7 @@ class ZenohSubscription:
     expect: tuple[type, ...] | None
     _bus: Any = None
     open: bool = True
+    urgent: bool = False
 
     def close(self) -> None:
         if self.open:
@@ -202,16 +211,18 @@ class ZenohBus:
         callback: Callback,
         with_envelope: bool = False,
         expect: type | tuple[type, ...] | None = None,
+        urgent: bool = False,
     ) -> ZenohSubscription:
         """Deliver messages on keys matching ``key_expr`` to ``callback(key, payload)`` at :meth:`pump`.
 
         ``with_envelope=True``: ``callback(key, envelope)``, the :class:`~hrt.envelope.Envelope` with sender,
         stamp and seq. ``expect``: the message type(s) this key carries; a valid envelope of another type is
-        dropped and counted as ``unexpected type``.
+        dropped and counted as ``unexpected type``. ``urgent=True``: also delivered while this bus waits in a
+        ``request(..., deliver_urgent=True)`` (see the module's docstring).
         """
         self._check_open()
         expected = (expect,) if isinstance(expect, type) else (tuple(expect) if expect is not None else None)
-        subscription = ZenohSubscription(key_expr, callback, with_envelope, expected, self)
+        subscription = ZenohSubscription(key_expr, callback, with_envelope, expected, self, urgent=urgent)
         wire = self._wires.get(key_expr)
         if wire is None:
             wire = self._wires[key_expr] = _WireSubscriber(key_expr)
@@ -256,14 +267,16 @@ class ZenohBus:
         self._services.append(service)
         return service
 
-    def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
-        """The reply of the service on ``key`` to ``payload``, or None if no valid one came within ``timeout_s``."""
+    def request(self, key: str, payload: Any, timeout_s: float, deliver_urgent: bool = False) -> Any | None:
+        """The reply of the service on ``key`` to ``payload``, or None if no valid one came within ``timeout_s``.
+
+        ``deliver_urgent=True``: urgent subscriptions get what arrives meanwhile (see the module's docstring)."""
         self._check_open()
         check_concrete_key(key)
         check_timeout(timeout_s)
-        return self._request(key, self._encode(key, payload), timeout_s)
+        return self._request(key, self._encode(key, payload), timeout_s, deliver_urgent)
 
-    def _request(self, key: str, data: bytes, timeout_s: float) -> Any | None:
+    def _request(self, key: str, data: bytes, timeout_s: float, deliver_urgent: bool = False) -> Any | None:
         self._check_open()
         check_concrete_key(key)
         check_timeout(timeout_s)
@@ -279,6 +292,8 @@ class ZenohBus:
             encoding=zenoh.Encoding.APPLICATION_JSON,
             timeout=timeout_s,
         )
+        if deliver_urgent:
+            self._deliver_deferred_urgent()
         got_reply = False
         while True:
             try:
@@ -300,11 +315,30 @@ class ZenohBus:
                 self._answer(item[1], item[2])
             elif kind in (_REPLY, _DONE):
                 pass  # late replies to an earlier request that gave up
+            elif kind == _SAMPLE and deliver_urgent and item[1].urgent():
+                rest = self._deliver(item[1], item[2], item[3], urgent_only=True)
+                if rest is not None:
+                    self._deferred.append(rest)
             else:
                 self._deferred.append(item)
         if not got_reply:
             self._count(key, NO_REPLY, "no reply within the timeout", log=False)
         return None
+
+    def _deliver_deferred_urgent(self) -> None:
+        """Urgent samples an earlier request set aside go to their urgent subscriptions first, so that those see
+        every sample in the order it came (a ``pause`` then a ``resume`` stay in that order)."""
+        if not any(item[0] == _SAMPLE and item[1].urgent() for item in self._deferred):
+            return
+        kept: deque[tuple] = deque()
+        for item in self._deferred:
+            if item[0] == _SAMPLE and item[1].urgent():
+                rest = self._deliver(item[1], item[2], item[3], urgent_only=True)
+                if rest is not None:
+                    kept.append(rest)
+            else:
+                kept.append(item)
+        self._deferred = kept
 
     # --- the node loop's side ---------------------------------------------------------------------------------
 
@@ -391,6 +425,8 @@ class ZenohBus:
         kind = item[0]
         if kind == _SAMPLE:
             self._deliver(item[1], item[2], item[3])
+        elif kind == _REST:
+            self._fan_out(item[1], item[2], item[3], urgent=False)
         elif kind == _QUERY:
             self._answer(item[1], item[2])
         elif kind == _CALL:
@@ -402,20 +438,34 @@ class ZenohBus:
     def _relative(self, wire_key: str) -> str:
         return wire_key[len(self.prefix):] if wire_key.startswith(self.prefix) else wire_key
 
-    def _deliver(self, wire: _WireSubscriber, wire_key: str, data: bytes | None) -> None:
+    def _deliver(self, wire: _WireSubscriber, wire_key: str, data: bytes | None,
+                 urgent_only: bool = False) -> tuple | None:
+        """Decode a sample and hand it to the wire's subscriptions (``urgent_only``: to its urgent ones, and
+        return the _REST item that carries it to the others at the next pump, or None when there are none)."""
         if not wire.subscriptions:
-            return  # closed while the message waited
+            return None  # closed while the message waited
         key = self._relative(wire_key)
         if data is None:
             self._count(key, NOT_A_PUT, "a delete sample (hrt never deletes)")
-            return
+            return None
         try:
             envelope = self.codec.decode(data)
         except EnvelopeError as exc:
             self._count(key, exc.kind, exc.reason)
-            return
+            return None
+        if not urgent_only:
+            self._fan_out(wire, key, envelope, urgent=None)
+            return None
+        self._fan_out(wire, key, envelope, urgent=True)
+        if any(not s.urgent for s in wire.subscriptions):
+            return (_REST, wire, key, envelope)
+        return None
+
+    def _fan_out(self, wire: _WireSubscriber, key: str, envelope: Envelope, urgent: bool | None) -> None:
+        """``envelope`` to the open subscriptions of ``wire`` (``urgent``: only those that are, or are not; None:
+        all of them)."""
         for subscription in list(wire.subscriptions):  # a callback may close or add subscriptions
-            if not subscription.open:
+            if not subscription.open or (urgent is not None and subscription.urgent != urgent):
                 continue
             if subscription.expect is not None and not isinstance(envelope.data, subscription.expect):
                 expected = " or ".join(t.__name__ for t in subscription.expect)
@@ -551,8 +601,8 @@ class ZenohEndpoint:
         self.bus._put(key, self._encode(key, payload))
 
     def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False,
-                  expect: type | tuple[type, ...] | None = None) -> ZenohSubscription:
-        subscription = self.bus.subscribe(key_expr, callback, with_envelope, expect)
+                  expect: type | tuple[type, ...] | None = None, urgent: bool = False) -> ZenohSubscription:
+        subscription = self.bus.subscribe(key_expr, callback, with_envelope, expect, urgent)
         self._opened.append(subscription)
         return subscription
 
@@ -561,8 +611,8 @@ class ZenohEndpoint:
         self._opened.append(service)
         return service
 
-    def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
-        return self.bus._request(key, self._encode(key, payload), timeout_s)
+    def request(self, key: str, payload: Any, timeout_s: float, deliver_urgent: bool = False) -> Any | None:
+        return self.bus._request(key, self._encode(key, payload), timeout_s, deliver_urgent)
 
     def pump(self, max_items: int | None = None, timeout_s: float = 0.0) -> int:
         return self.bus.pump(max_items, timeout_s)

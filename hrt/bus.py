@@ -44,19 +44,25 @@ class Bus(Protocol):
     """Publish and subscribe, serve and request, by key expression (keys relative to the mission).
 
     Messages are delivered only by :meth:`pump`, in the thread that calls it: a callback never runs
-    concurrently with the caller's own code, whatever the transport does underneath.
+    concurrently with the caller's own code, whatever the transport does underneath. The one exception is asked
+    for on both sides: an ``urgent`` subscription is also delivered inside a ``request(..., deliver_urgent=True)``.
     """
 
     def publish(self, key: str, payload: Any) -> None:
         """Send ``payload`` on the concrete ``key`` (no wildcards). Raises ValueError if it cannot be sent."""
         ...
 
-    def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False) -> Subscription:
+    def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False,
+                  urgent: bool = False) -> Subscription:
         """Deliver every message on a key matching ``key_expr`` to ``callback(key, payload)`` at :meth:`pump`.
 
         With ``with_envelope=True`` the callback gets ``(key, envelope)`` instead: an
         :class:`~hrt.envelope.Envelope` with the sender, its mission-time stamp, its sequence number, and the
         payload as ``envelope.data`` (how a robot learns who sent a command).
+
+        With ``urgent=True`` the callback also gets what arrives while the caller waits in a
+        ``request(..., deliver_urgent=True)`` (a robot's commands, during the sensing it asks before its tick).
+        Such a callback must not make a request itself.
         """
         ...
 
@@ -74,8 +80,12 @@ class Bus(Protocol):
         """
         ...
 
-    def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
-        """Ask the service on ``key`` and return its reply, or None if none came within ``timeout_s``."""
+    def request(self, key: str, payload: Any, timeout_s: float, deliver_urgent: bool = False) -> Any | None:
+        """Ask the service on ``key`` and return its reply, or None if none came within ``timeout_s``.
+
+        ``deliver_urgent=True``: while waiting, deliver to the ``urgent`` subscriptions (the caller says that it
+        is at a point where their callbacks may run); the rest waits for :meth:`pump`.
+        """
         ...
 
     def close(self) -> None:
@@ -179,7 +189,10 @@ class InMemoryBus:
     def publish(self, key: str, payload: Any) -> None:
         self._publish(key, payload, self.sender)
 
-    def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False) -> _InMemorySubscription:
+    def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False,
+                  urgent: bool = False) -> _InMemorySubscription:
+        """As the port's; ``urgent`` changes nothing here: a request is answered at once, so nothing arrives while
+        it waits."""
         subscription = _InMemorySubscription(self, key_expr, callback, with_envelope)
         self._subscriptions.append(subscription)
         return subscription
@@ -207,8 +220,9 @@ class InMemoryBus:
     def serve(self, key_expr: str, handler: Handler, with_envelope: bool = False) -> _InMemoryService:
         return self._serve(key_expr, handler, self.sender, with_envelope)
 
-    def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
-        """Ask the first service whose key expression matches ``key``; it answers at once, in this call.
+    def request(self, key: str, payload: Any, timeout_s: float, deliver_urgent: bool = False) -> Any | None:
+        """Ask the first service whose key expression matches ``key``; it answers at once, in this call (so
+        ``deliver_urgent`` has nothing to deliver).
 
         A handler that raises propagates its exception: in one process a broken service is a bug to see.
         """
@@ -291,8 +305,9 @@ class InMemoryEndpoint:
     def publish(self, key: str, payload: Any) -> None:
         self.bus._publish(key, payload, self.sender)
 
-    def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False) -> Subscription:
-        subscription = self.bus.subscribe(key_expr, callback, with_envelope)
+    def subscribe(self, key_expr: str, callback: Callback, with_envelope: bool = False,
+                  urgent: bool = False) -> Subscription:
+        subscription = self.bus.subscribe(key_expr, callback, with_envelope, urgent)
         self._opened.append(subscription)
         return subscription
 
@@ -304,7 +319,7 @@ class InMemoryEndpoint:
         self._opened.append(service)
         return service
 
-    def request(self, key: str, payload: Any, timeout_s: float) -> Any | None:
+    def request(self, key: str, payload: Any, timeout_s: float, deliver_urgent: bool = False) -> Any | None:
         return self.bus._request(key, payload, timeout_s, self.sender)
 
     def close(self) -> None:

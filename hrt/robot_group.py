@@ -10,7 +10,9 @@ The loop (:meth:`RobotGroup.run`, also for a group of one) does for every robot:
 to now, decide when its tick is due, then pump the shared bus until the next thing is due. Decision ticks are
 spread over the decision period by each robot's ``phase_s`` (:func:`decision_phase_s`), so that a group -- and a
 mission of many single robots -- does not ask the world service for fifty sensings in the same millisecond, and
-a command that arrives finds at most a robot or two in the middle of a decision.
+a command that arrives finds at most a robot or two in the middle of a decision. Commands are urgent on the bus:
+one that comes while a robot waits for its sensing (before its tick) is handled and acknowledged then, so a busy
+or distant world service does not hold a ``pause`` back by a sensing's round trip.
 
 Commands reach a group through one subscription (:class:`GroupCommands`), not one per robot: a ``pause all``
 is then one delivery, one decode and one wake-up of the process, after which every robot it names handles it and
@@ -118,8 +120,9 @@ class GroupCommands:
             self._by_target.setdefault(node.kind.value, []).append(node)
         self._known = set(roster_ids) | KINDS
         self.refused = Refusals()
+        # urgent: a command is handled while a robot of the group waits for its sensing, before its tick
         self._subscription = bus.subscribe(keys.ALL_COMMANDS, typed(Command, self._on_command,
-                                                                    self.refused.mismatch(Command)))
+                                                                    self.refused.mismatch(Command)), urgent=True)
 
     def _on_command(self, key: str, command: Command) -> None:
         target = key.split("/")[1]

@@ -119,7 +119,8 @@ class RobotNode:
             # one subscription to every robot's commands, not three to its own keys: the node picks its own (so a
             # secured router's log of refused puts is never muddled by the subscriptions robots declare)
             self._subscriptions.append(
-                bus.subscribe(keys.ALL_COMMANDS, typed(Command, self.receive_command, self.refused.mismatch(Command))))
+                bus.subscribe(keys.ALL_COMMANDS, typed(Command, self.receive_command, self.refused.mismatch(Command)),
+                              urgent=True))
         self._subscribe_team()
 
     # -- what arrives -------------------------------------------------------------------------------------

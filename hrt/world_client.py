@@ -41,8 +41,8 @@ class BusWorld:
                                        f"({attempts} tries of {self.timeout_s:g} s)")
         self.constants = constants
 
-    def _ask(self, key: str, request, kind: type):
-        reply = self.bus.request(key, request, self.timeout_s)
+    def _ask(self, key: str, request, kind: type, deliver_urgent: bool = False):
+        reply = self.bus.request(key, request, self.timeout_s, deliver_urgent=deliver_urgent)
         if isinstance(reply, kind):
             self.reachable = True
             return reply
@@ -51,7 +51,11 @@ class BusWorld:
         return None
 
     def sense(self, robot_id: str, xy: np.ndarray, range_m: float) -> Sighting | None:
-        return self._ask(keys.WORLD_SENSE, SenseRequest(robot_id, float(xy[0]), float(xy[1]), float(range_m)), Sighting)
+        """What the robot at ``xy`` senses. A node asks it before its tick (:meth:`hrt.robot_node.RobotNode.decide`),
+        where an operator's command may be taken: the bus delivers urgent subscriptions (commands) while this
+        waits, so that a ``pause`` is obeyed and acknowledged now, not after a reply slowed by a busy world."""
+        return self._ask(keys.WORLD_SENSE, SenseRequest(robot_id, float(xy[0]), float(xy[1]), float(range_m)), Sighting,
+                         deliver_urgent=True)
 
     def _rule(self, robot_id: str, rule: str, xy: np.ndarray, **fields) -> RuleResult:
         reply = self._ask(keys.WORLD_RULE, RuleRequest(robot_id=robot_id, rule=rule, x_m=float(xy[0]),

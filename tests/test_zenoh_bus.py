@@ -300,6 +300,59 @@ def test_samples_that_arrive_during_a_request_wait_in_order_for_the_next_pump(pa
     assert seen == [0.0, 1.0, 2.0]
 
 
+def test_urgent_subscriptions_get_their_samples_while_a_request_that_allows_it_waits(pair, pumping):
+    a, b, _ = pair
+    urgent, plain, other_key = [], [], []
+    a.subscribe("robot/*/cmd", lambda key, payload: urgent.append(payload.x_m), urgent=True)
+    a.subscribe("robot/*/cmd", lambda key, payload: plain.append(payload.x_m))  # the same key, not urgent
+    a.subscribe("robot/*/pose", lambda key, payload: other_key.append(payload.x_m))
+    until_linked(b, a)
+
+    def serve_once_the_asker_has_them(key, request):
+        b.publish("robot/c1/pose", Pose(-1.0, 0.0))
+        for i in range(3):
+            b.publish("robot/c1/cmd", Pose(float(i), 0.0))
+        # the reply waits for the asker to have taken the commands: only an urgent delivery can do that
+        eventually(lambda: len(urgent) == 3)
+        return Pose(9.0, 9.0)
+
+    b.serve("world/sense", serve_once_the_asker_has_them)
+    until_linked(a, b)
+    pumping(b)
+    assert a.request("world/sense", Where("x"), timeout_s=WAIT_S, deliver_urgent=True) == Pose(9.0, 9.0)
+    assert urgent == [0.0, 1.0, 2.0]
+    assert plain == [] and other_key == []  # the rest waits for the pump, as without urgency
+    eventually(lambda: len(plain) == 3 and len(other_key) == 1, lambda: a.pump(timeout_s=0.01))
+    assert plain == [0.0, 1.0, 2.0] and other_key == [-1.0]
+    assert urgent == [0.0, 1.0, 2.0]  # each subscription got each sample once
+
+
+def test_an_urgent_sample_set_aside_by_a_plain_request_goes_before_later_ones(pair, pumping):
+    a, b, _ = pair
+    urgent = []
+    a.subscribe("robot/*/cmd", lambda key, payload: urgent.append(payload.x_m), urgent=True)
+    until_linked(b, a)
+    published = []
+
+    def publish_then_answer(key, request):
+        b.publish("robot/c1/cmd", Pose(float(len(published)), 0.0))
+        published.append(key)
+        if key == "world/sense":
+            eventually(lambda: len(urgent) == 2)
+        return Pose(9.0, 9.0)
+
+    b.serve("world/*", publish_then_answer)
+    until_linked(a, b)
+    pumping(b)
+    # a rule asked during a tick: the command that came meanwhile waits (a plain request delivers nothing)
+    assert a.request("world/rule", Where("x"), timeout_s=WAIT_S) == Pose(9.0, 9.0)
+    eventually(lambda: a.pending() > 0)
+    assert urgent == []
+    # then the sensing before the next tick: the earlier command first, then the new one
+    assert a.request("world/sense", Where("x"), timeout_s=WAIT_S, deliver_urgent=True) == Pose(9.0, 9.0)
+    assert urgent == [0.0, 1.0]
+
+
 def test_what_cannot_be_sent_raises_at_publish_naming_the_key(pair):
     a, _, _ = pair
     with pytest.raises(ValueError, match=r"cannot send on 'robot/c1/pose': .*does not survive its own schema"):
