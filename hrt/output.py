@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -102,3 +103,9 @@ def print_table(console, table) -> None:
         console.print(table)
     finally:
         console.width = width
+
+
+def tell(note: str) -> None:
+    """A note for the user on stderr, beside the command's output (nothing when ``note`` is empty)."""
+    if note:
+        print(note, file=sys.stderr)

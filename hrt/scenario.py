@@ -367,6 +367,27 @@ def _check_before_end(table: str, k: int, at_s: float, scenario: Scenario, where
                              f"(it lasts {end_s:g} s: simulation.duration_s)")
 
 
+def cut_off_note(scenario: Scenario) -> str:
+    """A line naming the scripted entries a shortened mission ends before ("" when none): a ``--duration`` shorter
+    than the file's own is a fair quick look, but its late commands, walks, requests, faults and ``paused``
+    assertions would otherwise vanish without a word (a late ``paused`` assertion then fails)."""
+    end_s = scenario.simulation.duration_s
+    late = []
+    for table, entries in (("commands", scenario.commands), ("walks", scenario.walks),
+                           ("requests", scenario.requests), ("faults", scenario.faults),
+                           ("assertions", scenario.assertions)):
+        for k, entry in enumerate(entries):
+            at_s = getattr(entry, "at_s", None)  # of the assertions only ``paused`` has a time
+            if at_s is not None and at_s >= end_s:
+                late.append((at_s, f"{table}[{k}] at {at_s:g} s"))
+    if not late:
+        return ""
+    names = [name for _, name in sorted(late)]
+    shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+    return (f"note: scenario {scenario.name} now ends at {end_s:g} s, before {len(names)} of its scripted entries "
+            f"({shown}): they will not happen")
+
+
 def check_script(scenario: Scenario, where: str) -> None:
     """People, zones, walks, requests, faults and assertions name what exists and ask what the team can do."""
     world = scenario.world

@@ -10,7 +10,7 @@ from hrt.errors import UserInputError
 from hrt.humans import HumanSafetyRule
 from hrt.messages import HumanRequest, RequestStatus
 from hrt.runner import Trial
-from hrt.scenario import load_scenario, parse_scenario
+from hrt.scenario import cut_off_note, load_scenario, parse_scenario
 from hrt.world import VictimStatus
 
 MISSIONS = Path(__file__).resolve().parent.parent / "examples" / "missions"
@@ -310,3 +310,16 @@ def test_the_responder_experiment_scenarios_have_0_1_and_3_people():
         scenario = load_scenario(f"humans-{n}")
         assert len(scenario.humans) == n and scenario.uses_arbiter
         assert scenario.world.needs_care_fraction == 0.2
+
+
+def test_a_shorter_duration_names_the_scripted_entries_it_cuts_off(capsys):
+    scenario = load_scenario("examples/missions/operator-and-faults.toml")
+    assert cut_off_note(scenario) == ""  # the file's own duration: every entry happens
+    # the file's entries at or after 45 s: commands at 50, the walk at 45, the faults at 70 and 80
+    assert cut_off_note(scenario.with_duration(45.0)) == (
+        "note: scenario operator-and-faults now ends at 45 s, before 4 of its scripted entries (walks[0] at 45 s, "
+        "commands[1] at 50 s, faults[0] at 70 s and 1 more): they will not happen")
+    assert main(["experiment", "--scenario", "examples/missions/operator-and-faults.toml", "--duration", "45",
+                 "--trials", "1", "--no-figure"]) == 0
+    err = capsys.readouterr().err
+    assert "before 4 of its scripted entries" in err

@@ -43,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.experiment import run_experiment
-    from hrt.output import out_folder, print_table, stdout_console
-    from hrt.scenario import PAPER_SCENARIOS, load_scenario
+    from hrt.output import out_folder, print_table, stdout_console, tell
+    from hrt.scenario import PAPER_SCENARIOS, cut_off_note, load_scenario
 
     if args.trials < 1:
         raise UserInputError(f"--trials must be at least 1, got {args.trials}")
@@ -55,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
     scenarios = [load_scenario(name) for name in (args.scenario or PAPER_SCENARIOS)]
     if args.duration is not None:
         scenarios = [s.with_duration(args.duration) for s in scenarios]
+        for scenario in scenarios:
+            tell(cut_off_note(scenario))
     with out_folder(args.out):  # made before the trials run; removed again if they fail
         err = Console(stderr=True)
         total = args.trials * len(scenarios)

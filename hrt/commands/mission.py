@@ -115,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.mission_log import commands_obeyed, read_log
     from hrt.mission_report import MissionWatch, report, write_map
-    from hrt.scenario import load_scenario
+    from hrt.output import tell
+    from hrt.scenario import cut_off_note, load_scenario
     from hrt.world_port import constants_of
     from vehicles.uav.command import DEFAULT_ALT_M, DEFAULT_LAT_DEG, DEFAULT_LON_DEG
     from vehicles.uav.geo import GeoPoint, LocalFrame
@@ -125,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario.with_duration(args.duration)
+        tell(cut_off_note(scenario))
     if args.out.exists() and not args.out.is_dir():
         raise UserInputError(f"--out {str(args.out)!r} exists and is not a directory")
     if args.connect is None:

@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     from hrt.clock import WallClock
     from hrt.errors import UserInputError
     from hrt.mission_log import MissionLog, read_log
-    from hrt.scenario import load_scenario
+    from hrt.output import tell
+    from hrt.scenario import cut_off_note, load_scenario
     from hrt.world_service import WorldService
 
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
@@ -87,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario.with_duration(args.duration)
+        tell(cut_off_note(scenario))
     events = []
     if args.resume is not None:
         if not args.resume.is_file():
