@@ -20,14 +20,12 @@ from hrt.needs import NeedThresholds
 from hrt.scenario import Scenario
 from hrt.team_formation import Candidate, form_teams
 from hrt.tree import build_needs_tree
-from hrt.world import berth_positions
 from hrt.world_port import WorldPort
 
 
 def berths(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """Each robot's berth at the shelter and at the charger, in roster order."""
-    n = scenario.team_size
-    return berth_positions(scenario.world.shelter, n), berth_positions(scenario.world.charger, n)
+    """Each robot's berth at the shelter and at the charger, in roster order (read-only: copy to change)."""
+    return scenario.berths
 
 
 def initial_teams(scenario: Scenario) -> TeamAssignment:

@@ -12,6 +12,7 @@ reproducibly and independently of the other maps.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import msgspec
@@ -152,8 +153,8 @@ def lay(draw: MapDraw, scenario: Scenario, fam: MapFamily) -> Scenario:
                      observer=replace(observer, speed_m_s=draw.observer_speed_m_s))
     # the claims name the paper's scenarios: "authors-6C" on a map of the family is the family's 6C
     name = scenario.name.removeprefix(f"{fam.name}-")
-    return Scenario(**{**scenario.__dict__, "name": name, "world": world, "robots": robots, "map_name": draw.name,
-                       "robots_name": f"{scenario.robots_name}@{draw.name}"})
+    return dataclasses.replace(scenario, name=name, world=world, robots=robots, map_name=draw.name,
+                               robots_name=f"{scenario.robots_name}@{draw.name}")
 
 
 def scenarios_on(draw: MapDraw, fam: MapFamily, duration_s: float | None = None) -> list[Scenario]:

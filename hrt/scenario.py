@@ -44,6 +44,8 @@ the field.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -160,9 +162,25 @@ class Scenario:
         """Its teams are formed by the needs arbiter (people, requests or faults in it, or asked for)."""
         return bool(self.arbiter or self.humans or self.requests or self.faults)
 
-    def roster(self) -> list[tuple[str, RobotKind]]:
+    def roster(self) -> tuple[tuple[str, RobotKind], ...]:
         """Every robot of the team with its id (``c000``, ``s000``, ``o000``...), in kind order."""
-        return [(f"{ID_PREFIX[kind]}{k:03d}", kind) for kind in KIND_ORDER for k in range(self.team.get(kind, 0))]
+        return self._roster
+
+    # Made once per scenario (``functools.cached_property`` keeps them in the instance's ``__dict__``, which a
+    # frozen dataclass allows; ``dataclasses.replace`` makes a new scenario without them): building a thousand
+    # robots asks for the roster and the berths once per robot, and making them each time cost O(n^2).
+    @functools.cached_property
+    def _roster(self) -> tuple[tuple[str, RobotKind], ...]:
+        return tuple((f"{ID_PREFIX[kind]}{k:03d}", kind) for kind in KIND_ORDER for k in range(self.team.get(kind, 0)))
+
+    @functools.cached_property
+    def berths(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each robot's berth at the shelter and at the charger, in roster order (read-only arrays)."""
+        shelter = berth_positions(self.world.shelter, self.team_size)
+        charger = berth_positions(self.world.charger, self.team_size)
+        shelter.flags.writeable = False
+        charger.flags.writeable = False
+        return shelter, charger
 
     @property
     def team_size(self) -> int:
@@ -190,7 +208,7 @@ class Scenario:
             raise UserInputError(f"--duration must be a number of seconds in (0, {MAX_DURATION_S:g}], got {duration_s:g}")
         sim = msgspec.structs.replace(self.simulation, duration_s=duration_s)
         check_simulation(sim, f"scenario {self.name}")
-        return Scenario(**{**self.__dict__, "simulation": sim})
+        return dataclasses.replace(self, simulation=sim)
 
 
 def check_simulation(sim: SimulationSpec, where: str) -> None:
