@@ -5,6 +5,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
+from hrt.capabilities import RobotKind
 from hrt.errors import UserInputError
 from hrt.runner import Trial
 from hrt.scenario import load_scenario, packaged_names, parse_scenario
@@ -92,3 +93,21 @@ def test_a_shelter_too_small_for_the_team_is_counted_in_good_english(rows, per_r
     with pytest.raises(UserInputError) as info:
         parse_scenario(text, "small.toml")
     assert str(info.value).endswith(f"larger than the map can place: {said}")
+
+
+def test_the_roster_and_berths_made_once_belong_to_their_own_scenario():
+    import dataclasses
+
+    import msgspec
+
+    scenario = load_scenario("3C3O-C")
+    assert scenario.roster() is scenario.roster()  # made once
+    shelter, _ = scenario.berths
+    with pytest.raises(ValueError):
+        shelter[0, 0] = 1.0  # shared by every robot built from it: read-only
+    moved = dataclasses.replace(scenario, world=msgspec.structs.replace(
+        scenario.world, shelter=msgspec.structs.replace(scenario.world.shelter, x_m=scenario.world.shelter.x_m + 7.0)))
+    assert (moved.berths[0][:, 0] - shelter[:, 0]).tolist() == [7.0] * 6  # its own berths, not the cached ones
+    bigger = dataclasses.replace(scenario, team={**scenario.team, RobotKind.CARRIER: 4})
+    assert [rid for rid, _ in bigger.roster()] == ["c000", "c001", "c002", "c003", "o000", "o001", "o002"]
+    assert scenario.with_duration(10.0).roster() == scenario.roster()
