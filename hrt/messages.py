@@ -10,6 +10,7 @@ Keys for each message are built by :mod:`hrt.keys`.
 
 from __future__ import annotations
 
+import functools
 from typing import Annotated, ClassVar, Literal
 
 import msgspec
@@ -100,7 +101,7 @@ class TeamMember(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     sees_whole_area: bool  # its sensing covers the whole rescue area from where it starts
 
 
-class TeamAssignment(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+class TeamAssignment(msgspec.Struct, frozen=True, forbid_unknown_fields=True, dict=True):
     """Who is in which team (``team/assignment``): produced by team formation, received by every brain."""
 
     SCHEMA: ClassVar[str] = "hrt.team_assignment/1"
@@ -108,13 +109,27 @@ class TeamAssignment(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     revision: int = 0
 
     def member(self, robot_id: str) -> TeamMember | None:
-        for m in self.members:
-            if m.robot_id == robot_id:
-                return m
-        return None
+        """The first member of that id (None when it is in no team)."""
+        return self._by_id.get(robot_id)
 
     def team_of(self, team: str) -> tuple[TeamMember, ...]:
-        return tuple(m for m in self.members if m.team == team)
+        return self._by_team.get(team, ())
+
+    # Indexed once per assignment (``dict=True`` gives the struct a __dict__ for them; the wire is unchanged):
+    # every one of a thousand brains asks for itself and its team, which cost O(n) each by scanning.
+    @functools.cached_property
+    def _by_id(self) -> dict[str, TeamMember]:
+        found: dict[str, TeamMember] = {}
+        for m in self.members:
+            found.setdefault(m.robot_id, m)
+        return found
+
+    @functools.cached_property
+    def _by_team(self) -> dict[str, tuple[TeamMember, ...]]:
+        teams: dict[str, list[TeamMember]] = {}
+        for m in self.members:
+            teams.setdefault(m.team, []).append(m)
+        return {team: tuple(members) for team, members in teams.items()}
 
 
 # -- the world service (world/**) ----------------------------------------------------------------------------

@@ -31,3 +31,18 @@ def test_seeing_the_whole_area_means_reaching_its_farthest_corner():
     # from (0, 0) the farthest corner of AREA is (+-10, 40): sqrt(100 + 1600) = 41.23 m
     assert sees_whole_area(41.24, 0.0, 0.0, AREA)
     assert not sees_whole_area(41.22, 0.0, 0.0, AREA)
+
+
+def test_an_assignment_answers_who_is_where_as_a_scan_of_its_members_would():
+    from hrt.messages import TeamAssignment, TeamMember
+
+    def member(robot_id, team):
+        return TeamMember(robot_id, "carrier", team, 0, 1, False)
+
+    members = (member("c0", "a"), member("c1", "b"), member("c2", "a"), member("c1", "c"))
+    assignment = TeamAssignment(members)
+    assert assignment.member("c1") == members[1]  # the first of that id, as the scan found it
+    assert assignment.member("nobody") is None
+    assert assignment.team_of("a") == (members[0], members[2])  # in the members' order
+    assert assignment.team_of("nowhere") == ()
+    assert assignment == TeamAssignment(members)  # the index is not part of the message
