@@ -106,6 +106,10 @@ class MissionLauncher:
             elif self.credentials is None:
                 self.router = self.session = open_session(embedded_router_config([self.listen]))
             else:
+                from comms.zenoh_auth import bind_robot_logins
+
+                # each robot process logs in as itself, allowed to put only its own robots' keys
+                self.credentials = bind_robot_logins(self.credentials.path, self.robot_groups())
                 self._start_secured_router()
             world = self._spawn("world", self._hrt("world", *self._live(), "--speed", repr(self.speed),
                                                    "--duration", repr(self.duration_s), "--log",
@@ -122,6 +126,9 @@ class MissionLauncher:
             origin = ",".join(repr(v) for v in self.origin)
             for group in self.robot_groups():
                 argv = self._hrt("robot", "--id", ",".join(group), *self._live())
+                login = self.credentials.robot_login(group) if self._secured_here() else None
+                if login is not None:
+                    argv += ["--user", login]
                 if group[0] in drone_of:
                     d = drone_of[group[0]]
                     argv += ["--body", f"mavlink:udp:127.0.0.1:{d.companion_port}", "--sysid", str(d.sysid),
@@ -130,6 +137,10 @@ class MissionLauncher:
         except BaseException:
             self.stop()
             raise
+
+    def _secured_here(self) -> bool:
+        """This launcher runs the mission's secured router (its robot processes have logins of their own)."""
+        return self.credentials is not None and not self.external_router
 
     def robot_groups(self) -> list[list[str]]:
         """The robots of each robot process: one each, unless ``robots_per_process`` > 1 -- then the robots on

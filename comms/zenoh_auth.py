@@ -10,14 +10,16 @@ Zenoh does the enforcing (STACK.md measured both on the embedded Python router):
   users of role ``operator`` may *put* on ``hrt/*/robot/*/cmd``. Every role may put only on the keys it
   publishes (:data:`OPERATOR_PUT_KEYS`, :data:`ROBOT_PUT_KEYS`, :data:`WORLD_PUT_KEYS`; a router, linking to
   another, anything): a robot's login cannot command; neither a robot's nor an operator's can order tasks,
-  script faults, form teams or speak for the world (end the mission, say the score). A denied put is dropped by
-  the router: no node ever sees it.
+  script faults, form teams or speak for the world (end the mission, say the score). A robot login bound to
+  robots (:func:`bind_robot_logins`, one per robot process of ``hrt mission``) may put only those robots' own
+  keys (:func:`bound_robot_put_keys`). A denied put is dropped by the router: no node ever sees it.
 
 The mission's credentials live in one JSON file, mode 0600 (:func:`create_credentials`, :func:`load_credentials`,
 :func:`add_operator`), beside the router's dictionary file (also 0600)::
 
     {"mission": "default", "dictionary_file": "credentials.users",
-     "users": {"operator": {"role": "operator", "password": "..."}, "world": {...}, "robot": {...}, "router": {...}}}
+     "users": {"operator": {"role": "operator", "password": "..."}, "world": {...}, "robot": {...}, "router": {...},
+               "robot-c000": {"role": "robot", "password": "...", "robots": ["c000", "c001"]}}}
 
 Config fragments: :func:`router_auth_settings` for the router (``hrt mission``'s embedded one, or an ordinary
 router's JSON5 file) and :func:`client_auth_settings` for one user; :func:`apply_settings` inserts either into a
@@ -81,6 +83,7 @@ _EVERYONE_MESSAGES = ("declare_subscriber", "declare_queryable", "query", "reply
 class User:
     role: str
     password: str
+    robots: tuple[str, ...] = ()  # a robot login bound to these robots: it may speak only for them (none: for any)
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,14 @@ class MissionCredentials:
 
     def of_role(self, role: str) -> tuple[str, ...]:
         return tuple(sorted(name for name, user in self.users.items() if user.role == role))
+
+    def robot_login(self, robot_ids: Iterable[str]) -> str | None:
+        """The robot login bound to exactly these robots (a process of them logs in as it), or None."""
+        wanted = tuple(robot_ids)
+        for name, user in sorted(self.users.items()):
+            if user.role == "robot" and user.robots == wanted:
+                return name
+        return None
 
     def user(self, name: str) -> User:
         if name not in self.users:
@@ -164,11 +175,36 @@ def add_operator(path: str | Path, name: str) -> str:
     return password
 
 
+def bind_robot_logins(path: str | Path, groups: Iterable[Iterable[str]]) -> MissionCredentials:
+    """One robot login per process of robots (``groups``: each process's robot ids), allowed to put only those
+    robots' own keys (:func:`access_control`): a robot process cannot speak for a robot of another. The logins
+    are named after their first robot (``robot-c000``), made with a new password when missing, and the bound
+    logins of earlier runs that no group needs now are dropped. The shared ``robot`` login and every other user
+    stay as they are. Written back to ``path`` (and the dictionary); the router reads both when it starts."""
+    credentials = load_credentials(path)
+    users = {name: u for name, u in credentials.users.items() if not (u.role == "robot" and u.robots)}
+    for group in groups:
+        robots = tuple(group)
+        for robot_id in robots:
+            check_chunk(robot_id, "robot id")
+        name = _check_user(f"robot-{robots[0]}")
+        if name in users:
+            raise UserInputError(f"user {name!r} of {str(credentials.path)!r} is not a login of robots "
+                                 f"{', '.join(robots)}; rename it")
+        old = credentials.users.get(name)
+        users[name] = User("robot", old.password if old is not None and old.robots == robots else _password(), robots)
+    bound = MissionCredentials(credentials.path, credentials.mission, credentials.dictionary_file, users)
+    if bound.users != credentials.users:
+        _save(bound)
+    return bound
+
+
 def _save(credentials: MissionCredentials) -> None:
     document = {
         "mission": credentials.mission,
         "dictionary_file": credentials.dictionary_file.name,
-        "users": {name: {"role": u.role, "password": u.password} for name, u in sorted(credentials.users.items())},
+        "users": {name: {"role": u.role, "password": u.password, **({"robots": list(u.robots)} if u.robots else {})}
+                  for name, u in sorted(credentials.users.items())},
     }
     _write_private(credentials.dictionary_file,
                    "".join(f"{name}:{u.password}\n" for name, u in sorted(credentials.users.items())))
@@ -195,7 +231,13 @@ def load_credentials(path: str | Path) -> MissionCredentials:
         for name, entry in document["users"].items():
             if entry["role"] not in ROLES or not isinstance(entry["password"], str) or not entry["password"]:
                 raise ValueError(f"user {name!r} needs a role ({', '.join(ROLES)}) and a password")
-            users[_check_user(name)] = User(entry["role"], entry["password"])
+            robots = entry.get("robots", [])
+            if not isinstance(robots, list) or not all(isinstance(r, str) and r for r in robots):
+                raise ValueError(f"user {name!r}: robots must be a list of robot ids")
+            if robots and entry["role"] != "robot":
+                raise ValueError(f"user {name!r}: only a robot login is bound to robots")
+            users[_check_user(name)] = User(entry["role"], entry["password"],
+                                            tuple(check_chunk(r, "robot id") for r in robots))
         dictionary = path.parent / str(document["dictionary_file"])
         mission = str(document["mission"])
     except (KeyError, TypeError, AttributeError, ValueError) as exc:
@@ -208,10 +250,22 @@ def _prefixed(keys: Iterable[str]) -> list[str]:
     return [f"hrt/*/{k}" for k in keys]
 
 
+def bound_robot_put_keys(robot_ids: Iterable[str]) -> list[str]:
+    """What a login bound to ``robot_ids`` may put: :data:`ROBOT_PUT_KEYS` with each robot's own keys named
+    (its state, tree and acks, its victim reports); the team's bids and releases, a person's reply and the log
+    are shared keys (the world checks who bids and serves from the message)."""
+    own = [key for robot_id in robot_ids
+           for key in (f"robot/{robot_id}/state", f"robot/{robot_id}/tree", f"robot/{robot_id}/ack",
+                       f"team/*/victims/{robot_id}")]
+    return own + [key for key in ROBOT_PUT_KEYS if not key.startswith(("robot/", "team/*/victims/"))]
+
+
 def access_control(credentials: MissionCredentials) -> dict[str, Any]:
     """The router's ``access_control`` section (see the module docstring for what it allows)."""
-    subjects = [{"id": role, "usernames": list(credentials.of_role(role))}
-                for role in ROLES if credentials.of_role(role)]
+    def unbound(role: str) -> list[str]:
+        return [name for name in credentials.of_role(role) if not credentials.users[name].robots]
+
+    subjects = [{"id": role, "usernames": unbound(role)} for role in ROLES if unbound(role)]
     rules = [
         {"id": "operators put", "permission": "allow", "flows": ["ingress"], "messages": ["put", "delete"],
          "key_exprs": _prefixed(OPERATOR_PUT_KEYS)},
@@ -232,6 +286,14 @@ def access_control(credentials: MissionCredentials) -> dict[str, Any]:
                     "world": "world puts"}[subject["id"]]
         policies.append({"id": f"{subject['id']}s", "subjects": [subject["id"]],
                          "rules": [put_rule, "receive", "declare and query"]})
+    for name in credentials.of_role("robot"):
+        robots = credentials.users[name].robots
+        if robots:  # a login bound to its robots: a subject, a put rule and a policy of its own
+            subjects.append({"id": f"login-{name}", "usernames": [name]})
+            rules.append({"id": f"{name} puts", "permission": "allow", "flows": ["ingress"],
+                          "messages": ["put", "delete"], "key_exprs": _prefixed(bound_robot_put_keys(robots))})
+            policies.append({"id": f"login-{name}", "subjects": [f"login-{name}"],
+                             "rules": [f"{name} puts", "receive", "declare and query"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
 
 

@@ -14,8 +14,8 @@ import pytest
 from zenoh_harness import eventually, free_tcp_endpoint
 
 from comms.zenoh_auth import (
-    ACL_LOG_FILTER, add_operator, apply_settings, client_auth_settings, count_denials, create_credentials,
-    default_credentials_path, load_credentials,
+    ACL_LOG_FILTER, add_operator, apply_settings, bind_robot_logins, client_auth_settings, count_denials,
+    create_credentials, default_credentials_path, load_credentials,
 )
 from comms.zenoh_config import build_config, open_session
 from hrt.errors import UserInputError
@@ -91,6 +91,8 @@ ROUTER = textwrap.dedent("""
 def router(tmp_path):
     """A mission router in its own process, its ACL log on stdout; yields (endpoint, credentials, stderr lines)."""
     credentials = create_credentials(tmp_path / "credentials.json", "m", operators=("alice",), robots=("c1", "intruder"))
+    # and two robot processes' own logins, as hrt mission binds them: robot-c7 for c7 and c8, robot-c9 for c9
+    credentials = bind_robot_logins(credentials.path, [["c7", "c8"], ["c9"]])
     endpoint = free_tcp_endpoint()
     process = subprocess.Popen([sys.executable, "-c", ROUTER, str(credentials.path), endpoint], stdin=subprocess.PIPE,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -220,6 +222,46 @@ def test_neither_a_robots_nor_an_operators_login_can_order_tasks_script_faults_f
         eventually(lambda: {k for k, p in received if p == b"world"} == {f"hrt/m/{k}" for k in WORLD_ONLY})
         assert not [k for k, p in received if p == b"other" and k != f"hrt/m/{own_key}"]
         watch.undeclare()
+
+
+def test_a_robot_processs_own_login_speaks_only_for_its_own_robots(router):
+    endpoint, credentials, log = router
+    assert credentials.robot_login(["c7", "c8"]) == "robot-c7" and credentials.robot_login(["c7"]) is None
+    own = ["robot/c7/state", "robot/c8/ack", "robot/c8/tree", "team/t0/victims/c7", "team/t0/bid", "log"]
+    others = ["robot/c9/state", "robot/c1/ack", "robot/c9/tree", "team/t0/victims/c9", "robot/c7/cmd",
+              "robot/c7/task", "world/end"]
+    received: list[tuple[str, bytes]] = []
+    with session_as(endpoint, credentials, "robot-c7") as group, session_as(endpoint, credentials, "alice") as watcher:
+        watch = watcher.declare_subscriber("hrt/m/**", lambda s: received.append((str(s.key_expr),
+                                                                                   s.payload.to_bytes())))
+        eventually(lambda: ("hrt/m/log", b"first") in received, pump=lambda: group.put("hrt/m/log", b"first"))
+        for key in others:
+            for _ in range(10):
+                group.put(f"hrt/m/{key}", b"spoof")
+        for key in own:
+            group.put(f"hrt/m/{key}", b"own")
+        eventually(lambda: {k for k, p in received if p == b"own"} == {f"hrt/m/{k}" for k in own})
+        assert not [k for k, p in received if p == b"spoof"]
+        watch.undeclare()
+    eventually(lambda: sum(n for (user, _, _), n in count_denials(log).items() if user == "robot-c7") >= 70)
+    refused = {key for (user, message, key), n in count_denials(log).items() if user == "robot-c7" and message == "put"}
+    assert {f"hrt/m/{k}" for k in others} <= refused
+
+
+def test_robot_logins_are_bound_again_for_the_groups_of_each_run(tmp_path):
+    path = tmp_path / "credentials.json"
+    create_credentials(path, "m", operators=("alice",))
+    first = bind_robot_logins(path, [["c0", "c1"], ["o0"]])
+    assert {n: u.robots for n, u in first.users.items() if u.robots} == {"robot-c0": ("c0", "c1"), "robot-o0": ("o0",)}
+    assert load_credentials(path).users == first.users  # written back, and read back the same
+    again = bind_robot_logins(path, [["c0", "c1"], ["o0"]])
+    assert again.users == first.users  # the same groups: the same logins and passwords
+    regrouped = bind_robot_logins(path, [["c0"], ["c1", "o0"]])
+    assert {n: u.robots for n, u in regrouped.users.items() if u.robots} == {"robot-c0": ("c0",),
+                                                                            "robot-c1": ("c1", "o0")}
+    assert regrouped.users["robot-c0"].password != first.users["robot-c0"].password  # a new binding, a new password
+    assert {"alice", "robot", "world", "router"} <= set(regrouped.users)  # everyone else stays
+    assert "robot-c0:" in (tmp_path / "credentials.users").read_text()
 
 
 def test_the_routers_log_summary_keeps_refusals_counted_and_drops_allowed_messages():
