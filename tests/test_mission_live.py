@@ -126,6 +126,12 @@ def test_robots_grouped_in_processes_are_each_themselves_and_a_killed_group_lose
     check_log_against_score(log.events, results["rescued"])
     assert results["rescued"] > 0 and results["nodes_lost"] == ["c000-c002"]
     assert all(results["robots"][r]["states_heard"] > 0 for r in ("c000", "c001", "c002", "o000", "o001", "o002"))
+    # each group logged in as itself: the mission's credentials bind one login to each group's robots
+    import json as json_module
+
+    users = json_module.loads(credentials(mission).read_text())["users"]
+    assert {name: u["robots"] for name, u in users.items() if "robots" in u} == {
+        "robot-c000": ["c000", "c001", "c002"], "robot-o000": ["o000", "o001", "o002"]}
 
 
 def pids_of_group(mission: str, ids: str) -> list[int]:
