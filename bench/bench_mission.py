@@ -57,9 +57,11 @@ def run_default_mission(speed: float) -> None:
     with tempfile.TemporaryDirectory() as out:
         port = free_port()
         start = time.perf_counter()
+        # its credentials in the run's own folder (not the user's state dir, one mission name per port)
         done = subprocess.run(hrt("mission", "--headless", "--speed", str(speed), "--out", out,
                                   "--listen", f"tcp/127.0.0.1:{port}", "--mission", f"bench{port}"),
-                              capture_output=True, text=True, cwd=ROOT)
+                              capture_output=True, text=True, cwd=ROOT,
+                              env=dict(os.environ, HRT_STATE_DIR=str(Path(out) / "state")))
         wall_s = time.perf_counter() - start
         if done.returncode != 0:
             print(f"  {speed:g}x: failed: {done.stderr.strip().splitlines()[-1:]}")
