@@ -8,7 +8,7 @@ import math
 import pytest
 from pymavlink import mavutil
 
-from uav_harness import HOME, GroundStation, local_to_latlon
+from uav_harness import HOME, GroundStation, latlon_to_local, local_to_latlon
 from vehicles.uav.point_mass import PointMassVehicle
 
 L = mavutil.mavlink
@@ -128,3 +128,95 @@ def test_malformed_and_odd_commands_do_not_crash_the_vehicle(g):
     # it is still flying and obeys
     assert g.command(L.MAV_CMD_NAV_LAND) == 0
     assert g.wait_state(lambda s: s.landed and not s.armed, 30.0)
+
+
+def second_station(g: GroundStation, sysid: int = 254):
+    """Another ground station on the same vehicle (a second GCS, or a companion): its own system id."""
+    from loopback_delivery import deliver_synchronously
+
+    other = mavutil.mavlink_connection(f"udpout:127.0.0.1:{g.endpoint.local_address[1]}", source_system=sysid,
+                                       source_component=190)
+    deliver_synchronously(g.endpoint, other)
+    other.mav.heartbeat_send(L.MAV_TYPE_GCS, L.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+    g.tick()
+    return other
+
+
+def received_by(conn, kinds: str | tuple[str, ...]) -> list:
+    """What ``conn`` has received so far of ``kinds`` (the rest is read and dropped)."""
+    kinds = (kinds,) if isinstance(kinds, str) else kinds
+    found = []
+    while (msg := conn.recv_match(blocking=False)) is not None:
+        if msg.get_type() in kinds:
+            found.append(msg)
+    return found
+
+
+def stored_mission(g: GroundStation) -> list[float]:
+    """The stored mission's waypoints as metres north of home (downloaded)."""
+    g.mav.mission_request_list_send(1, 1, L.MAV_MISSION_TYPE_MISSION)
+    count = g.wait_type("MISSION_COUNT", 1.0).count
+    north = []
+    for seq in range(count):
+        g.mav.mission_request_int_send(1, 1, seq, L.MAV_MISSION_TYPE_MISSION)
+        item = g.wait_type("MISSION_ITEM_INT", 1.0, seq=seq)
+        north.append(round(latlon_to_local(item.x / 1e7, item.y / 1e7)[0], 1))
+    return north
+
+
+def test_an_upload_is_the_uploaders_alone_while_it_is_in_flight(g):
+    other = second_station(g)
+    waypoint = {n: local_to_latlon(n, 0) for n in (10, 20, 300)}
+
+    def item(conn, seq, north):
+        lat, lon = waypoint[north]
+        conn.mav.mission_item_int_send(1, 1, seq, REL, L.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 0, 0, 0,
+                                       round(lat * 1e7), round(lon * 1e7), 20.0, L.MAV_MISSION_TYPE_MISSION)
+
+    g.mav.mission_count_send(1, 1, 2, L.MAV_MISSION_TYPE_MISSION)
+    assert g.wait_type("MISSION_REQUEST_INT", 1.0, seq=0) is not None
+    item(g.conn, 0, 10)
+    assert g.wait_type("MISSION_REQUEST_INT", 1.0, seq=1) is not None
+    # meanwhile the other station: a stray item, an upload of its own, a clear; each refused, none stored
+    item(other, 1, 300)
+    other.mav.mission_count_send(1, 1, 1, L.MAV_MISSION_TYPE_MISSION)
+    other.mav.mission_clear_all_send(1, 1, L.MAV_MISSION_TYPE_MISSION)
+    g.fly(0.2)
+    assert [a.type for a in received_by(other, "MISSION_ACK")] == [L.MAV_MISSION_DENIED] * 3
+    assert any("an upload from 255/190 is in progress" in t for t in g.texts())
+    item(g.conn, 1, 20)
+    assert g.wait_type("MISSION_ACK", 1.0).type == L.MAV_MISSION_ACCEPTED
+    assert stored_mission(g) == [10.0, 20.0]  # the uploader's mission, nothing of the other's
+    other.close()
+
+
+def test_another_station_may_download_while_an_upload_is_in_flight(g):
+    good = (REL, L.MAV_CMD_NAV_WAYPOINT, *local_to_latlon(50, 0), 20.0)
+    assert mission_ack(g, [good]) == L.MAV_MISSION_ACCEPTED
+    other = second_station(g)
+    g.mav.mission_count_send(1, 1, 3, L.MAV_MISSION_TYPE_MISSION)  # an upload starts...
+    g.tick()
+    other.mav.mission_request_list_send(1, 1, L.MAV_MISSION_TYPE_MISSION)
+    other.mav.mission_request_int_send(1, 1, 0, L.MAV_MISSION_TYPE_MISSION)
+    g.fly(0.2)
+    got = received_by(other, ("MISSION_COUNT", "MISSION_ITEM_INT"))
+    assert [m.count for m in got if m.get_type() == "MISSION_COUNT"] == [1]
+    items = [m for m in got if m.get_type() == "MISSION_ITEM_INT"]
+    assert [round(latlon_to_local(i.x / 1e7, i.y / 1e7)[0], 1) for i in items] == [50.0]  # the stored one
+    other.close()
+
+
+def test_a_command_int_reposition_with_its_position_unset_changes_only_the_altitude(g):
+    # common.xml, COMMAND_INT: INT32_MAX in x or y means "not set" (use the current position), as NaN does in
+    # COMMAND_LONG; a ground station changes only the altitude so
+    assert g.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+    assert g.command(L.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, HOME.alt_m + 20.0) == 0
+    assert g.wait_state(lambda s: abs(s.rel_alt_m - 20.0) < 0.3, 20.0)
+    lat, lon = local_to_latlon(30.0, -10.0)
+    assert g.command(L.MAV_CMD_DO_REPOSITION, -1, 0, 0, math.nan, lat, lon, HOME.alt_m + 20.0) == 0
+    assert g.wait_state(lambda s: math.hypot(s.north_m - 30.0, s.east_m + 10.0) < 0.5, 40.0)
+    unset = 2**31 - 1
+    assert g.command_int(L.MAV_CMD_DO_REPOSITION, REL, (-1, 0, 0, math.nan), x=unset, y=unset,
+                         z=35.0) == L.MAV_RESULT_ACCEPTED
+    assert g.wait_state(lambda s: abs(s.rel_alt_m - 35.0) < 0.3, 30.0)
+    assert math.hypot(g.state.north_m - 30.0, g.state.east_m + 10.0) < 0.5  # it stayed where it was

@@ -26,6 +26,7 @@ with MAV_RESULT_FAILED, never propagated.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import select
 import socket
@@ -53,6 +54,7 @@ DEFAULT_GCS = ("127.0.0.1", 14550)
 DEFAULT_HOME = GeoPoint(47.397742, 8.545594, 488.0)  # the PX4 SITL default home (Zurich), familiar to GCS users
 MAX_PEERS = 8
 MAX_DATAGRAMS_PER_POLL = 1000
+INT32_MAX = 2**31 - 1  # an integer parameter of COMMAND_INT left unset
 CONTROLLER_TYPES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER}
 CAPABILITIES = (
     mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -471,9 +473,12 @@ class MavlinkVehicleEndpoint:
                                    (msg.get_srcSystem(), msg.get_srcComponent())))
 
     def _on_command_int(self, msg) -> None:
+        # COMMAND_INT's integer x/y of INT32_MAX means "not set" (common.xml, COMMAND_INT), as NaN does in a float
+        # parameter: handed on as NaN, so each command reads both the same way (DO_REPOSITION then stays put)
+        x = math.nan if msg.x == INT32_MAX else msg.x / 1e7
+        y = math.nan if msg.y == INT32_MAX else msg.y / 1e7
         self._run_command(CommandRequest(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4),
-                                   msg.x / 1e7, msg.y / 1e7, msg.z, msg.frame,
-                                   (msg.get_srcSystem(), msg.get_srcComponent())))
+                                   x, y, msg.z, msg.frame, (msg.get_srcSystem(), msg.get_srcComponent())))
 
     def _run_command(self, cmd: CommandRequest) -> None:
         self.counters.commands[cmd.command] = self.counters.commands.get(cmd.command, 0) + 1

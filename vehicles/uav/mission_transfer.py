@@ -6,6 +6,12 @@ one ends the transfer with its MAV_MISSION_RESULT and a STATUSTEXT, and the stor
 A request unanswered for ``RETRY_S`` of mission time is repeated, up to ``MAX_RETRIES`` times, then the upload
 is cancelled. Download: MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT/REQUEST -> MISSION_ITEM_INT.
 Only the plain mission type is kept; fence and rally transfers get MAV_MISSION_UNSUPPORTED.
+
+One upload at a time, bound to the ground station that started it (system and component id): while it is in
+flight, items from anyone else are answered MAV_MISSION_DENIED and never stored, and another station's
+MISSION_COUNT or MISSION_CLEAR_ALL is refused the same way (with a STATUSTEXT naming the uploader); the
+uploader itself may start again. Downloads are served to anyone meanwhile (the stored mission changes only
+when an upload completes).
 """
 
 from __future__ import annotations
@@ -88,6 +94,8 @@ class MissionTransfer:
         if getattr(msg, "mission_type", 0) != MISSION_TYPE_MISSION:
             self._ack(partner, m.MISSION_UNSUPPORTED, msg.mission_type)
             return
+        if self._busy_with_another(partner, "upload"):
+            return
         refusal = self._upload_refusal()
         if refusal is not None:
             self._ack(partner, m.MISSION_ERROR)
@@ -114,6 +122,10 @@ class MissionTransfer:
     def _on_item(self, msg, x: int, y: int, now_s: float) -> None:
         upload = self._upload
         if upload is None or getattr(msg, "mission_type", 0) != MISSION_TYPE_MISSION:
+            return
+        sender = (msg.get_srcSystem(), msg.get_srcComponent())
+        if sender != upload.partner:  # not the uploader's: it must not become part of its mission
+            self._ack(sender, m.MISSION_DENIED)
             return
         expected = len(upload.items)
         if msg.seq != expected:
@@ -161,8 +173,8 @@ class MissionTransfer:
         if getattr(msg, "mission_type", 0) != MISSION_TYPE_MISSION:
             self._ack(partner, m.MISSION_UNSUPPORTED, msg.mission_type)
             return
-        if self._upload is not None:
-            return  # our own upload is in flight; a request now is not for us
+        if self._upload is not None and self._upload.partner == partner:
+            return  # its upload is in flight: a request from it now crossed one of ours
         items = self._get_items()
         if not 0 <= msg.seq < len(items):
             self._ack(partner, m.MISSION_INVALID_SEQUENCE)
@@ -180,6 +192,8 @@ class MissionTransfer:
         if getattr(msg, "mission_type", 0) not in (MISSION_TYPE_MISSION, 255):
             self._ack(partner, m.MISSION_UNSUPPORTED, msg.mission_type)
             return
+        if self._busy_with_another(partner, "clear"):
+            return
         refusal = self._upload_refusal()
         if refusal is not None:
             self._ack(partner, m.MISSION_ERROR)
@@ -191,6 +205,17 @@ class MissionTransfer:
 
     def _on_ack(self, msg, now_s: float) -> None:
         pass  # the ground station's ACK ends a download; nothing to release
+
+    def _busy_with_another(self, partner: tuple[int, int], what: str) -> bool:
+        """An upload from another ground station is in flight: ``partner``'s upload or clear is refused
+        (MAV_MISSION_DENIED, "not accepting mission commands from this partner") and that upload goes on."""
+        upload = self._upload
+        if upload is None or upload.partner == partner:
+            return False
+        self._ack(partner, m.MISSION_DENIED)
+        self._statustext(4, f"Mission {what} refused: an upload from {upload.partner[0]}/{upload.partner[1]} "
+                            f"is in progress")
+        return True
 
     def _ack(self, partner: tuple[int, int], result: int, mission_type: int = MISSION_TYPE_MISSION) -> None:
         self.mav.send(self.mav.mission_ack_encode(partner[0], partner[1], result, mission_type))
