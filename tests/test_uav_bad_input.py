@@ -220,3 +220,22 @@ def test_a_command_int_reposition_with_its_position_unset_changes_only_the_altit
                          z=35.0) == L.MAV_RESULT_ACCEPTED
     assert g.wait_state(lambda s: abs(s.rel_alt_m - 35.0) < 0.3, 30.0)
     assert math.hypot(g.state.north_m - 30.0, g.state.east_m + 10.0) < 0.5  # it stayed where it was
+
+
+def test_a_take_off_resent_while_it_is_under_way_is_what_it_is_doing_not_a_failure(g):
+    assert g.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+    takeoff = (0, 0, 0, math.nan, math.nan, math.nan, HOME.alt_m + 20.0)
+    g.mav.command_long_send(1, 1, L.MAV_CMD_NAV_TAKEOFF, 0, *takeoff)
+    g.mav.command_long_send(1, 1, L.MAV_CMD_NAV_TAKEOFF, 1, *takeoff)  # resent at once (the ACK seemed lost)
+    g.fly(0.3)
+    g.mav.command_long_send(1, 1, L.MAV_CMD_NAV_TAKEOFF, 2, *takeoff)  # and again, climbing
+    g.fly(0.3)
+    acks = [m.result for m in g.received if m.get_type() == "COMMAND_ACK" and m.command == L.MAV_CMD_NAV_TAKEOFF]
+    assert acks == [L.MAV_RESULT_ACCEPTED] * 3
+    # another altitude while it climbs waits; once it is up, a take-off is refused as before
+    assert g.command(L.MAV_CMD_NAV_TAKEOFF, *takeoff[:6], HOME.alt_m + 30.0) == L.MAV_RESULT_TEMPORARILY_REJECTED
+    assert "taking off to 20.0 m" in g.texts()[-1]
+    assert g.wait_state(lambda s: abs(s.rel_alt_m - 20.0) < 0.3, 20.0)
+    g.fly(1.0)
+    assert g.command(L.MAV_CMD_NAV_TAKEOFF, *takeoff) == L.MAV_RESULT_TEMPORARILY_REJECTED
+    assert "already flying" in g.texts()[-1]

@@ -62,6 +62,7 @@ class Autopilot:
         self.mission_items: list[MissionItem] = []
         self.runner: MissionRunner | None = None
         self.mission_complete = False
+        self._takeoff_alt_m = math.nan  # the altitude of the take-off under way (in mode TAKEOFF)
         self._guided_target: tuple[float, float, float, float] | None = None
         self._resume: _Resume | None = None
         self._notices: list[Notice] = []
@@ -123,6 +124,12 @@ class Autopilot:
         alt_m = self.params["TKOFF_ALT_M"] if alt_m is None or math.isnan(alt_m) else alt_m
         if not self._state.armed:
             return Outcome(TEMPORARILY_REJECTED, "Takeoff refused: not armed")
+        if self.mode is FlightMode.TAKEOFF:
+            # a take-off under way: the same command again (a ground station resending it because the ACK was
+            # lost, confirmation > 0) is what it is doing already; a different altitude has to wait
+            if alt_m == self._takeoff_alt_m:
+                return Outcome(ACCEPTED, f"Takeoff to {alt_m:.1f} m already under way")
+            return Outcome(TEMPORARILY_REJECTED, f"Takeoff refused: taking off to {self._takeoff_alt_m:.1f} m")
         if not self._state.landed:
             return Outcome(TEMPORARILY_REJECTED, "Takeoff refused: already flying")
         if not alt_m > 0:
@@ -132,6 +139,7 @@ class Autopilot:
             return Outcome(DENIED, f"Takeoff refused: {violation}")
         if not self.vehicle.takeoff(alt_m):
             return Outcome(FAILED, "Takeoff refused by the flight model")
+        self._takeoff_alt_m = alt_m
         self._enter(FlightMode.TAKEOFF)
         return OK
 
