@@ -239,3 +239,28 @@ def test_a_take_off_resent_while_it_is_under_way_is_what_it_is_doing_not_a_failu
     g.fly(1.0)
     assert g.command(L.MAV_CMD_NAV_TAKEOFF, *takeoff) == L.MAV_RESULT_TEMPORARILY_REJECTED
     assert "already flying" in g.texts()[-1]
+
+
+def test_the_offboard_refusals_advice_works_as_it_says(g):
+    assert g.command(L.MAV_CMD_DO_SET_MODE, 1, 6) == L.MAV_RESULT_DENIED  # PX4's OFFBOARD: not emulated
+    advice = g.texts()[-1]
+    assert "the hold after take-off" in advice and "until continue" in advice
+
+    def stream_to(north_m: float, seconds: float) -> None:
+        for _ in range(round(seconds / 0.25)):
+            g.mav.set_position_target_local_ned_send(0, 1, 1, L.MAV_FRAME_LOCAL_NED, 0b110111111000, north_m, 0, -20,
+                                                     0, 0, 0, 0, 0, 0, 0, 0)
+            g.fly(0.25)
+
+    assert g.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+    assert g.command(L.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, HOME.alt_m + 20.0) == 0
+    assert g.wait_state(lambda s: abs(s.rel_alt_m - 20.0) < 0.3, 20.0)
+    g.fly(1.0)
+    stream_to(15.0, 8.0)  # in the hold after take-off: followed
+    assert abs(g.state.north_m - 15.0) < 1.0
+    assert g.command(L.MAV_CMD_DO_SET_MODE, 1, 4, 3) == L.MAV_RESULT_ACCEPTED  # Hold, selected: latched
+    stream_to(30.0, 4.0)
+    assert abs(g.state.north_m - 15.0) < 1.0 and "send continue" in g.texts()[-1]
+    assert g.command(L.MAV_CMD_DO_PAUSE_CONTINUE, 1) == L.MAV_RESULT_ACCEPTED
+    stream_to(30.0, 8.0)  # after continue: followed again
+    assert abs(g.state.north_m - 30.0) < 1.0

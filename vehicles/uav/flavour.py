@@ -151,7 +151,8 @@ PX4 = Flavour(
     refused={
         _px4(1): NO_STICKS, _px4(2): NO_STICKS, _px4(3): NO_STICKS, _px4(5): NO_STICKS, _px4(7): NO_STICKS,
         _px4(8): NO_STICKS,
-        _px4(6): "offboard control is not emulated; stream position setpoints in Hold, or send DO_REPOSITION",
+        _px4(6): ("offboard is not emulated: stream position setpoints in Guided or the hold after take-off (a "
+                  "selected Hold ignores them until continue), or send DO_REPOSITION"),
         _px4(4, 1): "Ready is not a mode one can ask for",
         _px4(4, 7): "no GPS-less return in this simulation", _px4(4, 8): "follow-me is not emulated",
         _px4(4, 9): "precision landing is not emulated",
