@@ -114,3 +114,23 @@ def test_hrt_uav_in_its_own_process_is_flown_by_a_ground_station_at_scaled_time(
         proc.terminate()
         proc.communicate(timeout=30)
         gcs.close()
+
+
+def test_a_speed_at_which_a_ground_stations_heartbeats_trip_the_link_failsafe_is_named_with_the_cure():
+    from vehicles.uav.command import link_loss_note
+    from vehicles.uav.params import ParameterTable
+
+    defaults = ParameterTable()  # FS_LINK_HOLD_S 5 s of mission time
+    assert link_loss_note(1.0, defaults) == "" and link_loss_note(4.0, defaults) == ""  # a heartbeat every 4 s: fine
+    note = link_loss_note(10.0, defaults)
+    assert "every 10 s of mission time" in note and "--param FS_LINK_HOLD_S=30 or --param FS_LINK_ENABLE=0" in note
+    assert "FS_LINK_HOLD_S=" not in link_loss_note(100.0, defaults)  # 300 s is past its range: only switching it off
+    assert link_loss_note(10.0, ParameterTable({"FS_LINK_HOLD_S": 30.0})) == ""
+    assert link_loss_note(10.0, ParameterTable({"FS_LINK_ENABLE": 0})) == ""
+    # and hrt uav says it on stderr when it starts
+    proc = subprocess.Popen([sys.executable, "-m", "hrt.cli", "uav", "--model", "point-mass", "--listen",
+                             "udp:127.0.0.1:0", "--gcs", "udp:127.0.0.1:9", "--speed", "10", "--duration", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={k: v for k, v in os.environ.items() if k != "HRT_LAUNCHER_PID"})
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0 and "FS_LINK_HOLD_S=30" in err

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from hrt.errors import UserInputError
 
@@ -111,6 +112,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="set a vehicle parameter at start (repeatable), e.g. FS_LINK_HOLD_S=3")
 
 
+GCS_HEARTBEAT_S = 1.0  # a ground station's heartbeat period, in real seconds (QGroundControl, MAVProxy, MAVSDK)
+
+
+def link_loss_note(speed: float, params) -> str:
+    """A warning when, at ``speed``, a ground station's 1 Hz heartbeat (paced by the wall clock) arrives less often
+    in mission time than the link-loss failsafe waits (FS_LINK_HOLD_S is mission time): the vehicle would hold
+    again and again. "" when it would not."""
+    if not params["FS_LINK_ENABLE"]:
+        return ""
+    gap_s = GCS_HEARTBEAT_S * speed  # mission seconds between two heartbeats of a real ground station
+    hold_s = params["FS_LINK_HOLD_S"]
+    if gap_s < hold_s:
+        return ""
+    longer_s = max(10, math.ceil(3 * gap_s))  # room for a heartbeat or two lost
+    cure = (f"--param FS_LINK_HOLD_S={longer_s} or --param FS_LINK_ENABLE=0" if longer_s <= params.spec("FS_LINK_HOLD_S").max
+            else "--param FS_LINK_ENABLE=0")
+    return (f"hrt uav: note: at --speed {speed:g} a ground station's 1 Hz heartbeat comes every {gap_s:g} s of mission "
+            f"time, no sooner than FS_LINK_HOLD_S = {hold_s:g} s: the link-loss failsafe will hold the vehicle. Give "
+            f"{cure}, or send heartbeats at the vehicle's pace")
+
+
 def run(args: argparse.Namespace) -> int:
     import logging
 
@@ -145,11 +167,14 @@ def run(args: argparse.Namespace) -> int:
     host, port = endpoint.local_address
     print(f"hrt uav: sysid {args.sysid} ({args.model}, {args.flavour} flavour) listening on udp:{host}:{port}, sending to "
           f"udp:{args.gcs[0]}:{args.gcs[1]}, signing {'on' if key else 'OFF'}, speed {args.speed:g}x", flush=True)
+    import os
+
+    parent = os.environ.get("HRT_LAUNCHER_PID", "")  # started by hrt mission: end with it, leave no orphan
+    note = "" if parent else link_loss_note(args.speed, endpoint.params)  # a mission's companion keeps its pace
+    if note:
+        print(note, file=sys.stderr, flush=True)
     try:
         # One loop every 20 ms of wall time (fewer sleeps at high speed); the vehicle steps in pieces <= 0.1 s.
-        import os
-
-        parent = os.environ.get("HRT_LAUNCHER_PID", "")  # started by hrt mission: end with it, leave no orphan
         orphaned = (lambda: os.getppid() != int(parent)) if parent.isdigit() else None
         run_endpoints([endpoint], clock, dt_s=min(1.0, 0.02 * args.speed), until_s=args.duration, max_step_s=0.1,
                       should_stop=orphaned)
