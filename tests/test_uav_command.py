@@ -25,6 +25,7 @@ def hrt(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     (["--sysid", "abc"], "--sysid"),
     (["--gcs", "localhost"], "udp:HOST:PORT"),
     (["--gcs", "udp:127.0.0.1:99999"], "udp:HOST:PORT"),
+    (["--gcs", "tcp:127.0.0.1:5760"], "over UDP only"),
     (["--gcs", "udp:no-such-host.invalid:14550", "--model", "point-mass", "--listen", "udp:127.0.0.1:0"],
      "cannot resolve"),
     (["--lat", "95"], "--lat"),

@@ -23,6 +23,9 @@ DEFAULT_LAT_DEG, DEFAULT_LON_DEG, DEFAULT_ALT_M = 47.397742, 8.545594, 488.0  # 
 
 def udp_address(text: str) -> tuple[str, int]:
     """'udp:HOST:PORT' (or 'HOST:PORT') -> (host, port)."""
+    scheme = text.split(":", 1)[0].lower()
+    if scheme in ("tcp", "tcpin", "tcpout", "serial", "udpin", "udpout", "udpbcast") and text.count(":") >= 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: the vehicle speaks MAVLink over UDP only (udp:HOST:PORT)")
     body = text[4:] if text.startswith("udp:") else text
     host, sep, port_text = body.rpartition(":")
     if not sep or not host or not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
