@@ -454,12 +454,19 @@ def _argument_options(name: str, index: int, roster: Roster) -> tuple[str, ...]:
     return ()
 
 
-def help_text(topic: str = "") -> list[str]:
-    """The lines of ``help`` (every command) or of ``help COMMAND``."""
+QUIT_ENDS_MISSION = "end the mission and leave (every robot holds; the report follows)"
+
+
+def help_text(topic: str = "", quit_ends_mission: bool = False) -> list[str]:
+    """The lines of ``help`` (every command) or of ``help COMMAND``; ``quit_ends_mission``: the console of
+    ``hrt mission``, where leaving ends the mission (``hrt console`` leaves it running)."""
+    entries = dict(HELP)
+    if quit_ends_mission:
+        entries["quit"] = (HELP["quit"][0], QUIT_ENDS_MISSION)
     if topic:
-        usage, what = HELP[topic]
+        usage, what = entries[topic]
         return [f"{usage}: {what}"]
-    width = max(len(u) for u, _ in HELP.values())
-    lines = [f"{usage:<{width}}  {what}" for usage, what in HELP.values()]
+    width = max(len(u) for u, _ in entries.values())
+    lines = [f"{usage:<{width}}  {what}" for usage, what in entries.values()]
     lines.append("TARGET: a robot id, a kind (carrier, supplier, observer, human) or all.  Ctrl-X: estop all.")
     return lines

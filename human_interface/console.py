@@ -26,11 +26,12 @@ from typing import TextIO
 
 from hrt.bus import Bus
 from hrt.messages import MissionConstants
-from human_interface.session import BAD, QUIT, OperatorSession
+from human_interface.session import BAD, MAX_LINE_CHARS, QUIT, OperatorSession
 
 POLL_S = 0.02
 OUTPUT_KEPT = 2000
 HELP_LINE = " Tab: complete   Up/Down: history   Ctrl-X: ESTOP ALL   help: commands   quit or Ctrl-D: leave "
+HELP_LINE_MISSION = " Tab: complete   Up/Down: history   Ctrl-X: ESTOP ALL   help: commands   quit or Ctrl-D: END MISSION "
 
 
 def run_console(
@@ -103,6 +104,7 @@ def _run_terminal(bus, constants, operator, options: dict, until=None) -> int:
     from prompt_toolkit.auto_suggest import AutoSuggestFromHistory
     from prompt_toolkit.buffer import Buffer
     from prompt_toolkit.completion import Completer, Completion
+    from prompt_toolkit.filters import Condition
     from prompt_toolkit.formatted_text import ANSI
     from prompt_toolkit.history import InMemoryHistory
     from prompt_toolkit.key_binding import KeyBindings
@@ -141,8 +143,20 @@ def _run_terminal(bus, constants, operator, options: dict, until=None) -> int:
                 app.exit(result=0)
         return False  # clear the line (it is in the history)
 
-    entry = Buffer(multiline=False, completer=CommandCompleter(), complete_while_typing=True,
+    # completions while typing only for a line being typed (not for the empty line after Enter, where a late
+    # menu hid the acks; not for a paste of a thousand characters, which then took minutes to take in)
+    typing = Condition(lambda: 0 < len(entry.text) < 80)
+    entry = Buffer(multiline=False, completer=CommandCompleter(), complete_while_typing=typing,
                    history=InMemoryHistory(), auto_suggest=AutoSuggestFromHistory(), accept_handler=accept)
+
+    tab_asked = [False]  # the operator pressed Tab: a menu on the empty line is theirs
+
+    def cut(buffer: Buffer) -> None:
+        tab_asked[0] = False
+        # a line longer than any command is refused whole at Enter (OperatorSession.execute); it need not grow
+        if len(buffer.text) > MAX_LINE_CHARS + 1:
+            buffer.text = buffer.text[:MAX_LINE_CHARS + 1]
+    entry.on_text_changed += cut
 
     def width() -> int:
         return app.output.get_size().columns if app_ref else 120
@@ -166,6 +180,7 @@ def _run_terminal(bus, constants, operator, options: dict, until=None) -> int:
 
     @bindings.add("tab")
     def _complete(event) -> None:
+        tab_asked[0] = True
         if entry.complete_state:
             entry.complete_next()
         else:
@@ -193,7 +208,8 @@ def _run_terminal(bus, constants, operator, options: dict, until=None) -> int:
         Window(height=1, char="-"),
         Window(FormattedTextControl(output_text), wrap_lines=True),
         Window(BufferControl(entry, input_processors=[BeforeInput(f"{operator}> ")]), height=1),
-        Window(FormattedTextControl(HELP_LINE), height=1, style="reverse"),
+        Window(FormattedTextControl(HELP_LINE_MISSION if session.quit_ends_mission else HELP_LINE), height=1,
+               style="reverse"),
     ])
     root = FloatContainer(body, floats=[Float(xcursor=True, ycursor=True, content=CompletionsMenu(max_height=8))])
     app = Application(layout=Layout(root, focused_element=entry), key_bindings=bindings, full_screen=True,
@@ -204,6 +220,10 @@ def _run_terminal(bus, constants, operator, options: dict, until=None) -> int:
     async def pump() -> None:
         while True:
             before = (len(lines), len(session.snapshot.states))
+            if not entry.text and entry.complete_state is not None and not tab_asked[0]:
+                # a completion of the line just sent, come late over the empty one (and over the acks)
+                entry.cancel_completion()
+                app.invalidate()
             session.poll()
             if (len(lines), len(session.snapshot.states)) != before:
                 app.invalidate()

@@ -29,8 +29,8 @@ from hrt import keys
 from hrt.bus import Bus
 from hrt.clock import Clock, WallClock
 from hrt.messages import (
-    VERBS, Ack, ArbiterRecord, ConstantsRequest, HumanRequest, HumanState, MissionConstants, MissionEvent,
-    RequestStatus, RobotState, Score, TeamAssignment, TreeSnapshot, VictimReport,
+    VERBS, Ack, ArbiterRecord, ConstantsRequest, HumanRequest, HumanState, MissionConstants, MissionEnd,
+    MissionEvent, RequestStatus, RobotState, Score, TeamAssignment, TreeSnapshot, VictimReport,
 )
 from human_interface import view
 from human_interface.acks import DEFAULT_ACK_TIMEOUT_S, AckTracker
@@ -42,14 +42,17 @@ from human_interface.snapshot import MissionSnapshot
 
 CONSTANTS_TIMEOUT_S = 0.5
 PEOPLE_WAIT_S = 1.0  # a request line waits this long for the first person's state (the world sends them at 2 Hz)
+STATE_WAIT_S = 1.0  # an expect line waits this long for its robot's first state (robots send them at 2 Hz)
+MAX_LINE_CHARS = 500  # a longer line is refused whole (no command needs more; a paste gone wrong does)
 RECONNECT_EVERY_S = 2.0
+LINK_CHECK_S = 1.0
 
 # what the console watches: key -> the type it carries
 WATCHED: dict[str, type] = {
     keys.ALL_STATES: RobotState, keys.ALL_TREES: TreeSnapshot, keys.ALL_ACKS: Ack, keys.LOG: MissionEvent,
     keys.WORLD_SCORE: Score, keys.ALL_VICTIM_REPORTS: VictimReport,
     keys.ALL_HUMAN_STATES: HumanState, keys.ALL_HUMAN_REQUESTS: HumanRequest, keys.ALL_HUMAN_REPLIES: RequestStatus,
-    keys.ARBITER: ArbiterRecord, keys.ASSIGNMENT: TeamAssignment,
+    keys.ARBITER: ArbiterRecord, keys.ASSIGNMENT: TeamAssignment, keys.WORLD_END: MissionEnd,
 }
 SENDS = (*VERBS, "request")  # lines that put something on the bus
 
@@ -88,6 +91,7 @@ class OperatorSession:
         connect: Callable[[], Bus] | None = None,
         where: str = "the mission",
         zones: tuple[str, ...] | None = None,
+        quit_ends_mission: bool = False,
     ) -> None:
         if not operator:
             raise ValueError("an operator session needs the operator's name")
@@ -98,6 +102,7 @@ class OperatorSession:
         self.tracker = AckTracker(ack_timeout_s)
         self.where = where
         self.zones = zones  # the scenario's zones (None: not told; the world checks them)
+        self.quit_ends_mission = quit_ends_mission  # hrt mission's console: leaving it ends the mission
         self.asked: set[str] = set()  # ids of the requests this console sent
         self.failed: list[str] = []  # expectations that failed
         self.bad_lines = 0
@@ -107,6 +112,8 @@ class OperatorSession:
         self._connect = connect
         self._next_connect_s = 0.0
         self._next_team_ask_s = 0.0
+        self._next_link_check_s = 0.0
+        self._link_was_up = True
         self._tag = uuid.uuid4().hex[:6]  # command ids unique across consoles
         self._timer: _Timer | None = None
         self._subscriptions: list[Any] = []
@@ -129,6 +136,11 @@ class OperatorSession:
         self.snapshot.take(message)
         if isinstance(message, Ack):
             self.emit(self.tracker.on_ack(message))
+        elif isinstance(message, MissionEnd):
+            self.emit(f"the mission has ended at {message.stamp_s:.1f} s: {message.reason} "
+                      f"({message.score.rescued} rescued); what the table shows is its last word")
+        elif isinstance(message, MissionEvent) and message.event == "robot_left":
+            self.emit(f"{message.robot_id} is gone from the mission (its node left): the table marks it")
         elif isinstance(message, RequestStatus) and message.request_id in self.asked:
             robots = f" ({', '.join(message.robots)})" if message.robots else ""
             reason = f": {message.reason}" if message.reason else ""
@@ -169,6 +181,15 @@ class OperatorSession:
                 return
             self.bus.pump(timeout_s=step_s)
 
+    def _await_state(self, robot_id: str) -> None:
+        """An expect line about a robot of the mission not heard yet waits up to STATE_WAIT_S real seconds for
+        its first state, so that a script may start with one (as with a request and the people)."""
+        step_s = 0.05
+        for _ in range(round(STATE_WAIT_S / step_s)):
+            if robot_id in self.snapshot.states or robot_id not in self.snapshot.kinds() or self.bus is None:
+                return
+            self.bus.pump(timeout_s=step_s)
+
     def _constants(self) -> MissionConstants | None:
         if self.snapshot.constants is None and self.bus is not None:
             reply = self.bus.request(keys.WORLD_CONSTANTS, ConstantsRequest(robot_id=self.operator), CONSTANTS_TIMEOUT_S)
@@ -182,9 +203,11 @@ class OperatorSession:
         """Take in what arrived (waiting up to ``timeout_s`` for it), report silent robots, advance a timer."""
         if self.bus is not None:
             self.bus.pump(timeout_s=timeout_s)
-        elif timeout_s > 0:
-            self.clock.sleep_until(self.clock.now_s() + timeout_s)
-            self.reachable()
+            self._watch_link()
+        else:
+            if timeout_s > 0:
+                self.clock.sleep_until(self.clock.now_s() + timeout_s)
+            self.reachable()  # a console started before its mission connects once the mission is there
         now_s = self.clock.now_s()
         for line in self.tracker.overdue(now_s):
             self.emit(line)
@@ -199,6 +222,18 @@ class OperatorSession:
             if isinstance(timer.command, Expect):
                 self._fail(timer.command)
 
+    def _watch_link(self) -> None:
+        """One line when the mission's router goes away, and one when it is back."""
+        now_s = self.clock.now_s()
+        if now_s < self._next_link_check_s:
+            return
+        self._next_link_check_s = now_s + LINK_CHECK_S
+        up = self._link_up(self.bus)
+        if up != self._link_was_up:
+            self._link_was_up = up
+            self.emit(f"connected to {self.where} again" if up else
+                      f"lost {self.where}: the table shows what was last heard; orders are not sent")
+
     def busy(self) -> bool:
         """A ``wait`` or ``expect ... within`` is running."""
         return self._timer is not None
@@ -211,6 +246,10 @@ class OperatorSession:
 
     def execute(self, line: str) -> str:
         """Run one line: DONE, BAD (its one-line error was emitted; nothing else changed), QUIT or STARTED (a timer)."""
+        if len(line) > MAX_LINE_CHARS:
+            self.bad_lines += 1
+            self.emit(f"a line of {len(line)} characters (at most {MAX_LINE_CHARS}): nothing done")
+            return BAD
         first = line.split(maxsplit=1)[0].lower() if line.split() else ""
         if first in SENDS and not self.reachable():
             self.bad_lines += 1
@@ -220,6 +259,8 @@ class OperatorSession:
             self._ask_team()
         if first == "request":
             self._await_people()
+        if first == "expect":
+            self._await_state(line.split()[1] if len(line.split()) > 1 else "")
         constants = self._constants() if first in ("goto", "request") else self.snapshot.constants
         parsed = parse(line, self.roster(), constants)
         if parsed is None:
@@ -246,7 +287,7 @@ class OperatorSession:
             for text in view.log_lines(self.snapshot, parsed.lines):
                 self.emit(text)
         elif isinstance(parsed, ShowHelp):
-            for text in help_text(parsed.topic):
+            for text in help_text(parsed.topic, self.quit_ends_mission):
                 self.emit(text)
         elif isinstance(parsed, Wait):
             self._timer = _Timer(parsed, self.clock.now_s() + parsed.seconds)

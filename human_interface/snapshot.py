@@ -49,6 +49,7 @@ class MissionSnapshot:
     replies: dict[str, RequestStatus] = field(default_factory=dict)  # request id -> the latest reply to it
     records: deque[ArbiterRecord] = field(default_factory=lambda: deque(maxlen=RECORDS_KEPT))
     assignment: TeamAssignment | None = None  # the mission's robots and teams, as the world lists them
+    gone: set[str] = field(default_factory=set)  # robots whose node left the mission (robot_left), until back
 
     def take(self, message: object) -> None:
         """Fold one received message in (types the snapshot does not keep are ignored)."""
@@ -61,6 +62,10 @@ class MissionSnapshot:
             self.last_ack[message.robot_id] = message
         elif isinstance(message, MissionEvent):
             self.log.append(message)
+            if message.event == "robot_left":
+                self.gone.add(message.robot_id)
+            elif message.event == "robot_joined":
+                self.gone.discard(message.robot_id)
         elif isinstance(message, Score):
             self.score = message
         elif isinstance(message, VictimReport):

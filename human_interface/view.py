@@ -61,11 +61,13 @@ def robot_table(snapshot: MissionSnapshot) -> Table:
     table = Table(title=f"robots ({len(snapshot.states)})", title_justify="left", expand=False)
     for name, justify in (("id", "left"), ("kind", "left"), ("x, y, z m", "right"), ("energy", "right"),
                           ("need", "left"), ("task", "left"), ("mode", "left"), ("last ack", "left")):
-        table.add_column(name, justify=justify, no_wrap=name in ("id", "x, y, z m", "energy", "mode"))  # type: ignore[arg-type]
+        # one line per robot whatever the width (a cell too long ends in an ellipsis; `status ROBOT` has it
+        # whole): the console sizes the table by its rows, and a wrapped cell pushed robots off a small screen
+        table.add_column(name, justify=justify, no_wrap=True, overflow="ellipsis")  # type: ignore[arg-type]
     for robot_id in sorted(snapshot.states):
         s = snapshot.states[robot_id]
-        mode = mode_of(s)
-        style = "bold red" if mode in ("estop", "stopped", "fault") else ("yellow" if s.operator_mode else "")
+        mode = "GONE" if robot_id in snapshot.gone else mode_of(s)  # its last state stays, but nothing drives it
+        style = "bold red" if mode in ("estop", "stopped", "fault", "GONE") else ("yellow" if s.operator_mode else "")
         table.add_row(robot_id, s.kind, f"{s.x_m:.1f}, {s.y_m:.1f}, {s.z_m:.1f}", f"{100 * s.energy_fraction:.0f}%",
                       s.need, s.task, mode, ack_text(snapshot.last_ack.get(robot_id)), style=style)
     if not snapshot.states:
@@ -77,7 +79,7 @@ def people_table(snapshot: MissionSnapshot) -> Table:
     table = Table(title=f"people ({len(snapshot.people)})", title_justify="left", expand=False)
     for name, justify in (("id", "left"), ("specialty", "left"), ("x, y m", "right"), ("need", "left"),
                           ("activity", "left"), ("open request", "left")):
-        table.add_column(name, justify=justify, no_wrap=name in ("id", "x, y m"))  # type: ignore[arg-type]
+        table.add_column(name, justify=justify, no_wrap=True, overflow="ellipsis")  # type: ignore[arg-type]
     for human_id in sorted(snapshot.people):
         h = snapshot.people[human_id]
         requests = []

@@ -65,3 +65,23 @@ def test_the_operator_pauses_completes_stops_all_with_one_key_and_quits():
             eventually(lambda: not pane.alive(), wait_s=15.0)
         finally:
             pane.close()
+
+
+def test_a_huge_paste_is_refused_at_once_and_fast_typed_orders_leave_their_acks_in_view():
+    endpoint = free_tcp_endpoint()
+    with FakeMission({"c1": "carrier", "o1": "observer"}, listen=endpoint):
+        pane = Pane([sys.executable, "-m", "hrt.cli", "console", "--connect", endpoint, "--operator", "alice"])
+        try:
+            pane.wait_for("│ o1 ")
+            pane.keys("-l", "pause c1 " + "x" * 5000)  # literally, as one paste
+            pane.keys("Enter")
+            pane.wait_for("(at most 500): nothing done")  # cut at 501 as it came in, refused at Enter
+            pane.keys("-l", "pause o1")
+            pane.keys("Enter")  # typed faster than a completion could be shown
+            pane.wait_for("o1: pause o1: done")
+            screen = pane.text()
+            assert "o1: pause o1: accepted" in screen and "resume" not in screen  # no completion menu over the acks
+            pane.keys("quit", "Enter")
+            eventually(lambda: not pane.alive(), wait_s=15.0)
+        finally:
+            pane.close()

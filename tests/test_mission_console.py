@@ -51,3 +51,22 @@ def test_the_operator_pauses_resumes_views_stops_all_and_quits_a_live_mission(tm
     results = read_json(tmp_path / "results.json")
     assert results["interrupted"] is True
     assert results["robots"]["c000"]["commands_obeyed"] >= 3  # pause, resume, estop
+
+
+def test_a_scenarios_scripted_commands_go_out_while_its_console_is_open(tmp_path):
+    mission = f"tmuxs{os.getpid()}"
+    pane = Pane(["env", f"PYTHONPATH={ROOT}", sys.executable, "-m", "hrt.cli", "mission", "--scenario",
+                 str(ROOT / "examples" / "missions" / "operator-and-faults.toml"), "--uav-model", "kinematic",
+                 "--speed", "10", "--duration", "60", "--out", str(tmp_path), "--listen",
+                 f"tcp/127.0.0.1:{free_port()}", "--mission", mission])
+    try:
+        wait_for(lambda: "│ c000 " in pane.text(), "the console", timeout_s=60)
+        pane.keys("help quit", "Enter")  # in hrt mission, leaving the console ends the mission
+        pane.wait_for("quit: end the mission and leave")
+        wait_for(lambda: not pane.alive(), "the mission to end by itself", timeout_s=120)  # nothing typed
+    finally:
+        pane.close()
+        kill_all(mission)
+    results = read_json(tmp_path / "results.json")
+    assert results["interrupted"] is False
+    assert results["robots"]["c000"]["commands_obeyed"] == 2  # the file's pause at 30 s and resume at 50 s

@@ -245,8 +245,15 @@ def run(args: argparse.Namespace) -> int:
         settle_heap()
         last_refusal_check = real.now_s()
         if isinstance(live, _Console):
+            checked = [real.now_s()]
+
+            def between_polls() -> None:  # what the loop below does between its pumps
+                play_script()
+                if real.now_s() - checked[0] >= 1.0:
+                    checked[0] = real.now_s()
+                    live_refusals()
             failed = live.run(bus, launcher, watch, constants_of(scenario.world, scenario.world.victims),
-                              tuple(z.name for z in scenario.zones))
+                              tuple(z.name for z in scenario.zones), every_poll=between_polls)
             if watch.end is None and not launcher.world_done() and failed is None:
                 interrupted = True  # the operator quit the console: the mission ends with it
                 print("hrt mission: the operator left the console: ending the mission (every robot holds)",
@@ -386,18 +393,21 @@ class _LiveTable:
 
 
 class _Console:
-    """On a terminal: the operator console (human_interface) beside the mission, until it ends or the operator
-    quits (then the mission goes on headless to its end; Ctrl-C ends it)."""
+    """On a terminal: the operator console (human_interface) beside the mission, until the mission ends or the
+    operator quits (``quit`` or Ctrl-D), which ends the mission. ``every_poll`` runs at each of the console's polls
+    (the scenario's scripted commands, the router's refusals: what the headless loop does between its pumps)."""
 
     def __init__(self, operator: str) -> None:
         self.operator = operator
 
-    def run(self, bus, launcher, watch, constants, zones=None):
+    def run(self, bus, launcher, watch, constants, zones=None, every_poll=None):
         from human_interface.console import run_console
 
         failed: list = []
 
         def until() -> str | None:
+            if every_poll is not None:
+                every_poll()
             if watch.end is not None or launcher.world_done():
                 return "the mission is over: the report follows"
             for child in launcher.failed_children():
@@ -406,7 +416,7 @@ class _Console:
                     return f"{child.name} failed: {child.first_error_line()}"
             return None
 
-        run_console(bus, constants, self.operator, until=until, zones=zones)
+        run_console(bus, constants, self.operator, until=until, zones=zones, quit_ends_mission=True)
         return failed[0] if failed else None
 
     def update(self) -> None:
