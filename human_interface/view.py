@@ -145,10 +145,17 @@ def area_map(snapshot: MissionSnapshot, width: int = MAP_WIDTH, height: int = MA
             return None  # well outside the area: not drawn
         return min(max(row, 0), height - 1), min(max(col, 0), width - 1)
 
-    def put(x_m: float, y_m: float, mark: str) -> None:
+    robot_cells: set[tuple[int, int]] = set()
+
+    def put(x_m: float, y_m: float, mark: str, robot: bool = False) -> None:
         at = cell(x_m, y_m)
-        if at is not None:
-            row, col = at
+        if at is None:
+            return
+        row, col = at
+        if robot:  # a robot is drawn over a victim or a place (it is what the operator looks for)
+            grid[row][col] = SEVERAL if at in robot_cells else mark
+            robot_cells.add(at)
+        elif at not in robot_cells:
             grid[row][col] = mark if grid[row][col] == " " else SEVERAL
 
     for victim in snapshot.victims.values():
@@ -160,11 +167,11 @@ def area_map(snapshot: MissionSnapshot, width: int = MAP_WIDTH, height: int = MA
     for index, robot_id in enumerate(sorted(snapshot.states)):
         state = snapshot.states[robot_id]
         mark = ROBOT_MARKS[index] if index < len(ROBOT_MARKS) else SEVERAL
-        put(state.x_m, state.y_m, mark)
+        put(state.x_m, state.y_m, mark, robot=True)
         legend.append(f"{mark} {robot_id}")
     title = (f"x {area.x_min_m:g}..{area.x_max_m:g} m (east), y {area.y_min_m:g}..{area.y_max_m:g} m (north); "
              f"{SHELTER} shelter, {CHARGER} charger, {VICTIM} victim, {VICTIM_NEEDS_SUPPLY} victim needing supplies, "
-             f"{SEVERAL} several")
+             f"{SEVERAL} several (robots over the rest)")
     lines = [title, "+" + "-" * width + "+"]
     lines += ["|" + "".join(row) + "|" for row in grid]
     lines.append("+" + "-" * width + "+")

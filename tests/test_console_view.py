@@ -77,6 +77,15 @@ def test_the_map_marks_cells_with_several_things_and_skips_what_is_far_outside()
     assert "3" not in "".join(rows)
 
 
+def test_a_robot_on_a_victim_or_at_the_shelter_is_drawn_over_it():
+    snap = snapshot_of(state("c1", x=5.0, y=5.0),  # at the harness's shelter
+                       state("c2", x=50.0, y=40.0),
+                       VictimReport(robot_id="c2", victim_ids=(4,), xy_m=((50.0, 40.0),), needs_supply=(False,)))
+    rows = [line[1:-1] for line in view.area_map(snap, width=20, height=8).splitlines() if line.startswith("|")]
+    assert rows[7][1] == "1" and rows[4][10] == "2"  # not "*": the robots stay on the map
+    assert "S" not in "".join(rows) and "v" not in "".join(rows)
+
+
 def test_the_map_without_constants_spans_what_was_seen_and_says_when_nothing_was():
     assert "not known yet" in view.area_map(MissionSnapshot())
     text = view.area_map(snapshot_of(state("c1", x=3.0, y=4.0), constants=None), width=10, height=4)
