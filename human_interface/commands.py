@@ -36,6 +36,7 @@ candidates for the word under the cursor.
 from __future__ import annotations
 
 import math
+import re
 import shlex
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -324,6 +325,16 @@ def _unknown(name: str, roster: Roster, what: str) -> str:
     return f"unknown {what} {name!r} (robots: {known}{extra})"
 
 
+# numbers as an operator types them: ASCII digits, a point, an exponent (Python's float() also takes "1_0" and
+# other scripts' digits, which the console would then have sent as a number nobody typed)
+_DECIMAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", re.ASCII)
+_WHOLE = re.compile(r"\d+", re.ASCII)
+
+
+def _whole(text: str) -> bool:
+    return _WHOLE.fullmatch(text) is not None
+
+
 def _number(text: str, what: str) -> float:
     try:
         value = float(text)
@@ -331,6 +342,8 @@ def _number(text: str, what: str) -> float:
         raise _Bad(f"{what} must be a number, got {text!r}") from None
     if not math.isfinite(value):
         raise _Bad(f"{what} must be a finite number, got {text!r}")
+    if not _DECIMAL.fullmatch(text):
+        raise _Bad(f"{what} must be a number in plain digits, got {text!r}")
     return value
 
 
@@ -342,7 +355,7 @@ def _seconds(text: str, what: str) -> float:
 
 
 def _count(text: str, what: str) -> int:
-    if not text.isdigit() or not 1 <= int(text) <= MAX_LOG_LINES:
+    if not _whole(text) or not 1 <= int(text) <= MAX_LOG_LINES:
         raise _Bad(f"{what} must be a whole number from 1 to {MAX_LOG_LINES}, got {text!r}")
     return int(text)
 
@@ -386,7 +399,7 @@ def _request(args: list[str], roster: Roster, constants: MissionConstants | None
     ask = Ask(human, kind)
     if "victim" in options:
         text = options["victim"]
-        if not text.isdigit():
+        if not _whole(text):
             raise _Bad(f"request: victim V must be a victim id (a whole number), got {text!r}")
         victim = int(text)
         if constants is not None and victim >= constants.victim_count:
@@ -401,7 +414,7 @@ def _request(args: list[str], roster: Roster, constants: MissionConstants | None
         ask = Ask(human, kind, zone=zone)
     if "units" in options:
         text = options["units"]
-        if not text.isdigit() or not 1 <= int(text) <= MAX_UNITS:
+        if not _whole(text) or not 1 <= int(text) <= MAX_UNITS:
             raise _Bad(f"request: units N must be a whole number from 1 to {MAX_UNITS}, got {text!r}")
         ask = Ask(human, kind, units=int(text))
     if "duration" in options:

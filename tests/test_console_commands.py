@@ -67,6 +67,9 @@ BAD = [
     ("goto c1 ten 20", "goto: X must be a number, got 'ten'"),
     ("goto c1 10 nan", "goto: Y must be a finite number, got 'nan'"),
     ("goto c1 10 inf", "goto: Y must be a finite number, got 'inf'"),
+    ("goto c1 1_0 20", "goto: X must be a number in plain digits, got '1_0'"),
+    ("goto c1 \uff11 20", "goto: X must be a number in plain digits, got '\uff11'"),  # a full-width 1
+    ("log \u0663", "log: N must be a whole number from 1 to 1000, got '\u0663'"),  # an Arabic-Indic 3
     ("goto c1 500 5", "goto: (500, 5) is outside the mission area x 0..100, y 0..80"),
     ("goto c1 50 -1", "goto: (50, -1) is outside the mission area x 0..100, y 0..80"),
     ("return c1 home", "return: unknown place 'home' (shelter or charger)"),
