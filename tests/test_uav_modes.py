@@ -76,6 +76,12 @@ def test_available_modes_list_exactly_the_modes_the_vehicle_has(flavour):
         g.fly(0.2)
         assert [m.mode_name for m in g.received[mark:] if m.get_type() == "AVAILABLE_MODES"] == [LISTED[flavour][1][0]]
         assert g.command(REQUEST_MESSAGE, AVAILABLE_MODES, 99) == DENIED
+        # on the ground too, CURRENT_MODE pairs the custom mode shown with the standard mode the list gives it
+        mark = g.mark()
+        assert g.command(REQUEST_MESSAGE, 436, 0) == ACCEPTED  # CURRENT_MODE
+        current = g.wait_type("CURRENT_MODE", 2.0, since=mark)
+        paired = {custom: standard for _, custom, standard in LISTED[flavour]}
+        assert current.standard_mode == paired.get(current.custom_mode, 0)
     finally:
         g.close()
 
@@ -96,6 +102,9 @@ def test_every_listed_mode_can_be_asked_for_in_flight_and_is_shown(flavour):
             assert set_mode(g, flavour, custom_mode) == ACCEPTED, name
             current = g.wait_type("CURRENT_MODE", 2.0, since=mark)
             assert current is not None and current.custom_mode == custom_mode or name == "BRAKE", name
+            # and the standard mode AVAILABLE_MODES pairs with the custom mode shown (one number for one mode)
+            paired = {c: std for _, c, std in LISTED[flavour]}
+            assert current.standard_mode == paired[current.custom_mode], name
             g.fly(1.1)
             shown = last_heartbeat(g).custom_mode
             # ArduCopter's BRAKE holds like LOITER and is shown as LOITER, the mode it holds in

@@ -69,6 +69,16 @@ class Flavour:
     def standard_mode(self, mode: FlightMode) -> int:
         return _STANDARD.get(mode, STD_NON_STANDARD)
 
+    def shown_standard_mode(self, mode: FlightMode) -> int:
+        """The standard mode CURRENT_MODE reports in ``mode``: the one AVAILABLE_MODES gives the custom mode the
+        vehicle shows (several internal modes may show one custom mode, PX4's Hold on the ground, in guided flight
+        and holding; a ground station pairs the two numbers by that list)."""
+        shown = self.shown_as[mode]
+        for entry in self.entries:
+            if entry.custom_mode == shown:
+                return entry.standard_mode
+        return STD_NON_STANDARD
+
     def pack(self, param2: float, param3: float) -> int | None:
         """DO_SET_MODE's custom mode params as a HEARTBEAT-style custom_mode; None if not whole numbers."""
         main, sub = _whole(param2), _whole(param3)

@@ -386,7 +386,7 @@ class MavlinkVehicleEndpoint:
         return telemetry.TelemetryContext(
             time_boot_ms=max(0, round((self.clock.now_s() - self._boot_s) * 1000)),
             state=state, frame=self.frame, mode=ap.mode, autopilot=flavour.autopilot,
-            custom_mode=flavour.shown_as[ap.mode], standard_mode=flavour.standard_mode(ap.mode),
+            custom_mode=flavour.shown_as[ap.mode], standard_mode=flavour.shown_standard_mode(ap.mode),
             system_status=system_status,
             mission_seq=ap.mission_seq(), mission_total=total, mission_state=mission_state,
             comm_errors=self.counters.corrupt_frames,
