@@ -114,6 +114,13 @@ def router(tmp_path):
         reader.join(timeout=5)
 
 
+def put_all(session, keys, payload: bytes, times: int = 1) -> None:
+    """Put ``payload`` on each of the mission's ``keys`` (relative to hrt/m/), ``times`` times each."""
+    for key in keys:
+        for _ in range(times):
+            session.put(f"hrt/m/{key}", payload)
+
+
 def session_as(endpoint, credentials, user):
     config = build_config(mode="client", connect=[endpoint])
     if user is not None:
@@ -214,11 +221,8 @@ def test_neither_a_robots_nor_an_operators_login_can_order_tasks_script_faults_f
         # what this login does put still goes through (so the silence below is the ACL's, not a lost link)
         eventually(lambda: (f"hrt/m/{own_key}", b"other") in received,
                    pump=lambda: other.put(f"hrt/m/{own_key}", b"other"))
-        for key in WORLD_ONLY:
-            for _ in range(20):
-                other.put(f"hrt/m/{key}", b"other")
-        for key in WORLD_ONLY:
-            world.put(f"hrt/m/{key}", b"world")
+        put_all(other, WORLD_ONLY, b"other", times=20)
+        put_all(world, WORLD_ONLY, b"world")
         eventually(lambda: {k for k, p in received if p == b"world"} == {f"hrt/m/{k}" for k in WORLD_ONLY})
         assert not [k for k, p in received if p == b"other" and k != f"hrt/m/{own_key}"]
         watch.undeclare()
@@ -235,11 +239,8 @@ def test_a_robot_processs_own_login_speaks_only_for_its_own_robots(router):
         watch = watcher.declare_subscriber("hrt/m/**", lambda s: received.append((str(s.key_expr),
                                                                                    s.payload.to_bytes())))
         eventually(lambda: ("hrt/m/log", b"first") in received, pump=lambda: group.put("hrt/m/log", b"first"))
-        for key in others:
-            for _ in range(10):
-                group.put(f"hrt/m/{key}", b"spoof")
-        for key in own:
-            group.put(f"hrt/m/{key}", b"own")
+        put_all(group, others, b"spoof", times=10)
+        put_all(group, own, b"own")
         eventually(lambda: {k for k, p in received if p == b"own"} == {f"hrt/m/{k}" for k in own})
         assert not [k for k, p in received if p == b"spoof"]
         watch.undeclare()
