@@ -264,3 +264,13 @@ def test_the_offboard_refusals_advice_works_as_it_says(g):
     assert g.command(L.MAV_CMD_DO_PAUSE_CONTINUE, 1) == L.MAV_RESULT_ACCEPTED
     stream_to(30.0, 8.0)  # after continue: followed again
     assert abs(g.state.north_m - 30.0) < 1.0
+
+
+def test_the_heartbeat_cannot_be_turned_off_or_slowed_until_ground_stations_count_the_vehicle_lost(g):
+    assert g.command(L.MAV_CMD_SET_MESSAGE_INTERVAL, L.MAVLINK_MSG_ID_HEARTBEAT, -1) == L.MAV_RESULT_DENIED
+    assert "heartbeat cannot be turned off" in g.texts()[-1]
+    assert g.command(L.MAV_CMD_SET_MESSAGE_INTERVAL, L.MAVLINK_MSG_ID_HEARTBEAT, 10e6) == L.MAV_RESULT_DENIED
+    mark = g.mark()
+    g.fly(3.0)
+    assert len([m for m in g.received[mark:] if m.get_type() == "HEARTBEAT"]) >= 2  # still 1 Hz
+    assert g.command(L.MAV_CMD_SET_MESSAGE_INTERVAL, L.MAVLINK_MSG_ID_HEARTBEAT, 500000) == L.MAV_RESULT_ACCEPTED

@@ -19,6 +19,7 @@ from vehicles.uav.geo import LocalFrame
 from vehicles.uav.vehicle_api import VehicleState
 
 HEARTBEAT = 0
+MAX_HEARTBEAT_INTERVAL_US = 5e6  # slower and a ground station would count the vehicle lost
 SYS_STATUS = 1
 ATTITUDE = 30
 LOCAL_POSITION_NED = 32
@@ -84,6 +85,10 @@ class StreamSchedule:
         """0: default rate, -1: off, > 0: that interval. ValueError for other values or unknown ids."""
         if not self.supports(msg_id):
             raise ValueError(f"message {msg_id} is not a telemetry stream of this vehicle")
+        if msg_id == HEARTBEAT and (interval_us == -1 or interval_us > MAX_HEARTBEAT_INTERVAL_US):
+            # ground stations take a vehicle silent for a few heartbeats for lost (MAVLink's heartbeat protocol)
+            raise ValueError(f"the heartbeat cannot be turned off or sent less often than every "
+                             f"{MAX_HEARTBEAT_INTERVAL_US / 1e6:g} s")
         if interval_us == 0:
             self._set_default(msg_id)
         elif interval_us == -1:
