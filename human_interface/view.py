@@ -98,7 +98,7 @@ def why_lines(snapshot: MissionSnapshot, robot_id: str) -> list[str]:
     record = why(list(snapshot.records), robot_id)
     if record is None:
         return [f"why {robot_id}: no arbiter record names it yet"]
-    lines = [f"why {robot_id} at {record.stamp_s:.1f} s (#{record.revision}, {record.trigger}, {record.need}): "
+    lines = [f"why {robot_id} at {record.stamp_s:.1f} s (team revision {record.revision}, {record.trigger}, {record.need}): "
              f"{record.text}"]
     for team in record.candidates[:5]:
         verdict = (f"utility {team.utility:g}, lambda {team.round_s:g} s, {team.energy_percent:g} % energy"

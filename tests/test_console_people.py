@@ -120,7 +120,7 @@ def test_why_shows_the_latest_record_naming_the_robot_and_its_candidates():
     snapshot.take(record(2.0, ("c1",)))
     snapshot.take(record(9.0, ("s1",), subject="medic1-2", text="supplies for medic1: s1"))
     lines = view.why_lines(snapshot, "c1")
-    assert lines[0] == ("why c1 at 2.0 s (#2, request, human request): "
+    assert lines[0] == ("why c1 at 2.0 s (team revision 2, request, human request): "
                         "human request medic1-1 (carry for medic1): c1")
     assert lines[1:] == ["  c1: utility 2, lambda 40 s, 12.5 % energy", "  s1: not feasible: capacity 0 < 1"]
 

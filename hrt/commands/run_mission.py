@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"  {event.stamp_s:7.1f} s  {event.event:<16} {event.robot_id:<8} {_detail(event)}")
             print("arbiter:")
             for record in session.records:
-                print(f"  {record.stamp_s:7.1f} s  #{record.revision:<3} {record.text}")
+                print(f"  {record.stamp_s:7.1f} s  rev {record.revision:<3} {record.text}")
     for robot in args.why:
         record = why(session.records, robot) if session is not None else None
         print(f"why {robot}: " + (record.text if record else "no arbiter record names it"))
