@@ -286,7 +286,9 @@ class WorldService:
         if ack.robot_id not in self.robot_ids or key != keys.robot_ack(ack.robot_id):
             # as for states: an ack counts only from its robot's own key, or one node could answer (and be
             # counted in results.json as obeying) for another
-            self.count_dropped(key, f"an ack for {ack.robot_id!r}, which is not the robot of this key")
+            why = ("which is no robot of this mission" if ack.robot_id not in self.robot_ids
+                   else "which is not the robot of this key")
+            self.count_dropped(key, f"an ack for {ack.robot_id!r}, {why}")
             return
         # into the file only: the ack itself is on the bus already (robot/<id>/ack), and a command to fifty robots
         # would otherwise put a hundred more messages on the router while the acks are on their way to the operator

@@ -42,7 +42,7 @@ from human_interface.snapshot import MissionSnapshot
 
 CONSTANTS_TIMEOUT_S = 0.5
 PEOPLE_WAIT_S = 1.0  # a request line waits this long for the first person's state (the world sends them at 2 Hz)
-STATE_WAIT_S = 1.0  # an expect line waits this long for its robot's first state (robots send them at 2 Hz)
+STATE_WAIT_S = 1.0  # an expect or status line waits this long for its robot's first state (sent at 2 Hz)
 MAX_LINE_CHARS = 500  # a longer line is refused whole (no command needs more; a paste gone wrong does)
 RECONNECT_EVERY_S = 2.0
 LINK_CHECK_S = 1.0
@@ -182,8 +182,8 @@ class OperatorSession:
             self.bus.pump(timeout_s=step_s)
 
     def _await_state(self, robot_id: str) -> None:
-        """An expect line about a robot of the mission not heard yet waits up to STATE_WAIT_S real seconds for
-        its first state, so that a script may start with one (as with a request and the people)."""
+        """An expect or status line about a robot of the mission not heard yet waits up to STATE_WAIT_S real
+        seconds for its first state, so that a script may start with one (as with a request and the people)."""
         step_s = 0.05
         for _ in range(round(STATE_WAIT_S / step_s)):
             if robot_id in self.snapshot.states or robot_id not in self.snapshot.kinds() or self.bus is None:
@@ -259,7 +259,7 @@ class OperatorSession:
             self._ask_team()
         if first == "request":
             self._await_people()
-        if first == "expect":
+        if first in ("expect", "status"):
             self._await_state(line.split()[1] if len(line.split()) > 1 else "")
         constants = self._constants() if first in ("goto", "request") else self.snapshot.constants
         parsed = parse(line, self.roster(), constants)

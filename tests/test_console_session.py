@@ -114,3 +114,14 @@ def test_help_says_what_quit_does_where_the_console_runs():
     session_on(InMemoryBus(clock=LockstepClock()), lines, quit_ends_mission=True).execute("help quit")
     assert lines == ["quit: leave the console (the mission goes on)",
                      "quit: end the mission and leave (every robot holds; the report follows)"]
+
+
+def test_a_scripts_first_status_line_waits_for_its_robots_first_state_too():
+    bus = InMemoryBus(clock=LockstepClock())
+    lines: list[str] = []
+    bus.publish(keys.ASSIGNMENT, TeamAssignment((TeamMember("c001", "carrier", "t0", 0, 1, False),)))
+    session = session_on(bus, lines)
+    session.poll()
+    bus.publish(keys.robot_state("c001"), state("c001"))
+    assert session.execute("status c001") == DONE
+    assert not any("no state received" in line for line in lines) and any("c001 (carrier" in line for line in lines)
