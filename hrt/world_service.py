@@ -62,6 +62,9 @@ from hrt.world_port import apply_rule, constants_of, sighting_of
 _log = logging.getLogger("hrt.world")
 
 NEIGHBOURS_M = 10.0  # how far around a robot the world names the others (for its collision reflex)
+# A rule is asked where the robot's body is; it may have moved since its last state by at most this fast (the
+# drones' guidance cap, vehicles.uav.guidance; the ground robots are slower) for the state's age and a second more
+FASTEST_ROBOT_M_S = 15.0
 
 
 def score_of(world: World, rescued_by: dict[str, int] | None = None) -> Score:
@@ -271,8 +274,28 @@ class WorldService:
             return RuleReply(False, "position is not finite")
         if self.team is not None and r.robot_id in self.team.failed:
             return RuleReply(False, f"{r.robot_id} has failed")
+        misplaced = self._not_where_it_is(r)
+        if misplaced:
+            self.count_dropped(key, misplaced)
+            return RuleReply(False, misplaced)
         result = apply_rule(self._rules, r)
         return RuleReply(result.ok, result.reason, result.count)
+
+    def _not_where_it_is(self, r: RuleRequest) -> str:
+        """Why a rule asked for ``r.robot_id`` at (x, y) cannot be where that robot is ("" when it can): farther
+        from its last state than it could have gone since. Its states come only from its own key, and under the
+        mission's access rules only from its own process's login, so another login asking a rule for it from
+        elsewhere is refused; one asking from where it stands is not (the request names no login)."""
+        state = self.states.get(r.robot_id)
+        if state is None or not (math.isfinite(state.x_m) and math.isfinite(state.y_m)):
+            return ""
+        age_s = max(0.0, self.clock.now_s() - state.stamp_s)
+        reach_m = self.scenario.world.reach_m + FASTEST_ROBOT_M_S * (age_s + 1.0)
+        d_m = math.hypot(r.x_m - state.x_m, r.y_m - state.y_m)
+        if d_m <= reach_m:
+            return ""
+        return (f"{r.rule} at ({r.x_m:.1f}, {r.y_m:.1f}) is {d_m:.0f} m from where {r.robot_id}'s last state put it "
+                f"({state.x_m:.1f}, {state.y_m:.1f}, {age_s:.1f} s ago)")
 
     # -- what the robots publish ----------------------------------------------------------------------------
 

@@ -185,3 +185,27 @@ def test_the_world_names_a_robots_neighbours_nearest_first_with_their_velocities
     xy, v, age = service._robots_near("c000", 0.0, 0.0)
     assert xy == ((3.0, 0.0), (0.0, 6.0)) and v == ((1.0, -0.5), (2.0, 0.0))
     assert age == (pytest.approx(0.4), pytest.approx(30.0))
+
+
+def test_a_rule_asked_for_a_robot_far_from_where_its_own_states_put_it_is_refused():
+    from hrt.messages import RuleRequest
+
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    events = logged(live)
+    live.run(40.0)  # everyone is out in the area, states heard
+    shelter = live.scenario.world.shelter
+    distance = {rid: np.hypot(s.x_m - shelter.x_m, s.y_m - shelter.y_m) for rid, s in live.service.states.items()}
+    robot = max(distance, key=distance.get)
+    state = live.service.states[robot]
+    assert distance[robot] > 30.0  # where a forged drop-off would be asked from: 30 m is 2 s at a drone's 15 m/s
+    spoof = RuleRequest(robot_id=robot, rule="drop_off", x_m=shelter.x_m, y_m=shelter.y_m, victims=(1, 2, 3))
+    reply = live.bus.request(keys.WORLD_RULE, spoof, 1.0)
+    assert not reply.ok and f"{distance[robot]:.0f} m from where {robot}'s last state put it" in reply.reason
+    assert any(key == keys.WORLD_RULE for key, _why in live.service.dropped)  # counted, for the log
+    # where the robot is, the rule is the world's to judge as always (here: not at the shelter to restock)
+    honest = RuleRequest(robot_id=robot, rule="restock", x_m=state.x_m, y_m=state.y_m)
+    assert "last state" not in live.bus.request(keys.WORLD_RULE, honest, 1.0).reason
+    live.run(20.0)
+    live.service.end("test")
+    live.bus.pump()
+    check_log_against_score(events, live.service.world.rescued)  # the mission went on, every rescue its own

@@ -375,8 +375,10 @@ def test_a_mission_on_an_ordinary_router_and_a_robot_id_used_twice(tmp_path):
     router = start([sys.executable, "-m", "comms.router", "--listen", endpoint], tmp_path / "router.out")
     try:
         wait_for(lambda: "ready" in (tmp_path / "router.out").read_text(), "the router")
+        # 200 s at 20x: long enough that the second c001 (a process that takes seconds to start on a loaded
+        # machine) still finds the first one there (60 s ended first now and then)
         launcher = start(hrt("mission", "--scenario", "3C3O-C", "--uav-model", "kinematic", "--speed", "20",
-                             "--duration", "60", "--headless", "--connect", endpoint, "--out", str(tmp_path / "m"),
+                             "--duration", "200", "--headless", "--connect", endpoint, "--out", str(tmp_path / "m"),
                              "--mission", mission), tmp_path / "mission.out")
         wait_for_start(tmp_path / "m")
         twice = subprocess.run(hrt("robot", "--id", "c001", "--connect", endpoint, "--mission", mission,
