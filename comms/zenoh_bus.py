@@ -316,9 +316,7 @@ class ZenohBus:
             elif kind in (_REPLY, _DONE):
                 pass  # late replies to an earlier request that gave up
             elif kind == _SAMPLE and deliver_urgent and item[1].urgent():
-                rest = self._deliver(item[1], item[2], item[3], urgent_only=True)
-                if rest is not None:
-                    self._deferred.append(rest)
+                self._deferred.extend(self._deliver_urgent_part(item))
             else:
                 self._deferred.append(item)
         if not got_reply:
@@ -333,12 +331,16 @@ class ZenohBus:
         kept: deque[tuple] = deque()
         for item in self._deferred:
             if item[0] == _SAMPLE and item[1].urgent():
-                rest = self._deliver(item[1], item[2], item[3], urgent_only=True)
-                if rest is not None:
-                    kept.append(rest)
+                kept.extend(self._deliver_urgent_part(item))
             else:
                 kept.append(item)
         self._deferred = kept
+
+    def _deliver_urgent_part(self, item: tuple) -> tuple[tuple, ...]:
+        """A sample to its wire's urgent subscriptions now; what is left to deliver at the next pump (its _REST
+        item, or nothing when every subscription was urgent or it could not be decoded)."""
+        rest = self._deliver(item[1], item[2], item[3], urgent_only=True)
+        return () if rest is None else (rest,)
 
     # --- the node loop's side ---------------------------------------------------------------------------------
 

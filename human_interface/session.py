@@ -175,20 +175,21 @@ class OperatorSession:
     def _await_people(self) -> None:
         """People are known only from their states (``human/<id>/state``): a request line when none has been heard
         yet waits up to PEOPLE_WAIT_S real seconds for one, so that a script may start with a request."""
+        self._pump_until(lambda: bool(self.snapshot.people), PEOPLE_WAIT_S)
+
+    def _pump_until(self, heard: Callable[[], bool], wait_s: float) -> None:
+        """Pump the bus until ``heard()`` or ``wait_s`` real seconds have passed (at once without a bus)."""
         step_s = 0.05
-        for _ in range(round(PEOPLE_WAIT_S / step_s)):
-            if self.snapshot.people or self.bus is None:
+        for _ in range(round(wait_s / step_s)):
+            if heard() or self.bus is None:
                 return
             self.bus.pump(timeout_s=step_s)
 
     def _await_state(self, robot_id: str) -> None:
         """An expect or status line about a robot of the mission not heard yet waits up to STATE_WAIT_S real
         seconds for its first state, so that a script may start with one (as with a request and the people)."""
-        step_s = 0.05
-        for _ in range(round(STATE_WAIT_S / step_s)):
-            if robot_id in self.snapshot.states or robot_id not in self.snapshot.kinds() or self.bus is None:
-                return
-            self.bus.pump(timeout_s=step_s)
+        self._pump_until(lambda: robot_id in self.snapshot.states or robot_id not in self.snapshot.kinds(),
+                         STATE_WAIT_S)
 
     def _constants(self) -> MissionConstants | None:
         if self.snapshot.constants is None and self.bus is not None:

@@ -243,17 +243,18 @@ def run(args: argparse.Namespace) -> int:
         bus.subscribe(keys.WORLD_END, typed(MissionEnd, watch.on_end))
         live = _status_view(args, watch, scenario, real)
         settle_heap()
-        last_refusal_check = real.now_s()
-        if isinstance(live, _Console):
-            checked = [real.now_s()]
+        refusals_checked = [real.now_s()]
 
-            def between_polls() -> None:  # what the loop below does between its pumps
-                play_script()
-                if real.now_s() - checked[0] >= 1.0:
-                    checked[0] = real.now_s()
-                    live_refusals()
+        def between_pumps() -> None:
+            """The scenario's commands when due, the router's refusals every second: after each pump of the loop
+            below, or each poll of the console."""
+            play_script()
+            if real.now_s() - refusals_checked[0] >= 1.0:
+                refusals_checked[0] = real.now_s()
+                live_refusals()
+        if isinstance(live, _Console):
             failed = live.run(bus, launcher, watch, constants_of(scenario.world, scenario.world.victims),
-                              tuple(z.name for z in scenario.zones), every_poll=between_polls)
+                              tuple(z.name for z in scenario.zones), every_poll=between_pumps)
             if watch.end is None and not launcher.world_done() and failed is None:
                 interrupted = True  # the operator quit the console: the mission ends with it
                 print("hrt mission: the operator left the console: ending the mission (every robot holds)",
@@ -262,7 +263,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             while watch.end is None and not launcher.world_done() and failed is None and not interrupted:
                 bus.pump(timeout_s=pump_s)
-                play_script()
+                between_pumps()
                 for child in launcher.failed_children():
                     if child.name in lost:
                         continue
@@ -275,9 +276,6 @@ def run(args: argparse.Namespace) -> int:
                 if failed is not None:
                     break
                 live.update()
-                if real.now_s() - last_refusal_check >= 1.0:
-                    last_refusal_check = real.now_s()
-                    live_refusals()
             bus.pump(timeout_s=0.2)
         except KeyboardInterrupt:
             interrupted = True
