@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 PIPE_BYTES = 1 << 20
+READ_EVERY_S = 0.05
 
 
 def _widen(fd: int) -> None:
@@ -71,7 +72,13 @@ def _widen(fd: int) -> None:
 class AclLogFilter:
     """This process's standard output and error through a pipe that a thread reads: Zenoh's access-control lines
     become :class:`comms.zenoh_auth.AclLogSummary` counts (written every ``every_s``), everything else is passed
-    on to where the output went (the launcher's ``router.log``)."""
+    on to where the output went (the launcher's ``router.log``).
+
+    The thread reads what has gathered every ``READ_EVERY_S``, not as each line comes: Zenoh writes a line for
+    every message it routes (two or three for an ack), and a reader woken for each took a third of the router's
+    CPU and, in a ``pause all`` to fifty robots, the cores the acks needed (bench/bench_console.py). The pipe is
+    widened to hold far more than gathers meanwhile.
+    """
 
     def __init__(self, every_s: float = 0.2) -> None:
         from comms.zenoh_auth import AclLogSummary
@@ -104,12 +111,17 @@ class AclLogFilter:
 
         pending = b""
         last = time.monotonic()
-        while True:
-            ready, _, _ = select.select([self._read], [], [], self.every_s)
-            chunk = os.read(self._read, 1 << 16) if ready else b""
-            if ready and not chunk:
-                break  # every writer closed: the process is ending
-            pending += chunk
+        ended = False
+        while not ended:
+            time.sleep(READ_EVERY_S)
+            for _ in range(4):  # what gathered meanwhile (a full pipe at most a few times over), then sleep again
+                if not select.select([self._read], [], [], 0)[0]:
+                    break
+                chunk = os.read(self._read, PIPE_BYTES)
+                if not chunk:
+                    ended = True  # every writer closed: the process is ending
+                    break
+                pending += chunk
             *lines, pending = pending.split(b"\n")
             self._write([out for line in lines if (out := self.summary.feed(line.decode(errors="replace")))])
             if time.monotonic() - last >= self.every_s:
