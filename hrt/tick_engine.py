@@ -364,7 +364,10 @@ def _plain_leaf(node: Behaviour) -> bool:
     return not node.children and type(node).tick is Behaviour.tick and _own_method(node, "stop", Behaviour)
 
 
-_MADE: dict[str, Callable] = {}  # source -> its compiled factory: one compile per shape of tree per process
+# the shape of a subtree (see _Straight.shape) -> its compiled factory, the recipe of the factory's arguments
+# ((what, index of the node in the subtree's pre-order walk) per argument) and how many nodes it inlines: one
+# writing and one compile per shape of tree per process
+_MADE: dict[tuple, tuple[Callable, tuple[tuple[str, int], ...], int]] = {}
 
 
 class _Straight:
@@ -372,7 +375,10 @@ class _Straight:
     as one Python function: the statements of :meth:`TickEngine._compile_sequence`, ``_compile_selector`` and
     ``_compile_leaf``, unrolled over the children, with no call per node. Any other node below is called as
     the engine's closure for it. The source depends only on the shape of the tree (the nodes and their
-    methods are the factory's arguments), so the needs trees of a whole experiment share one compile."""
+    methods are the factory's arguments), so the needs trees of a whole experiment share one compile; and the
+    arguments are named by their node's place in the subtree, so a tree of a shape met before is not written
+    again: its own nodes, methods and closures are taken in the recorded order (a thousand robots' trees cost
+    one writing, not a thousand)."""
 
     def __init__(self, engine: TickEngine) -> None:
         self.engine = engine
@@ -380,6 +386,7 @@ class _Straight:
         self.values: list[object] = []
         self.names: dict[tuple, str] = {}
         self.selectors = 0
+        self.inlined = 0  # nodes of this subtree written out (those of nested foreign nodes count themselves)
 
     def ref(self, key: tuple, value: object) -> str:
         name = self.names.get(key)
@@ -391,18 +398,54 @@ class _Straight:
     def node(self, node: Behaviour) -> str:
         return self.ref(("node", id(node)), node)
 
+    @staticmethod
+    def walk(root: Behaviour) -> list[Behaviour]:
+        """The subtree's nodes in pre-order."""
+        nodes, todo = [], [root]
+        while todo:
+            node = todo.pop()
+            nodes.append(node)
+            todo.extend(reversed(node.children))
+        return nodes
+
+    @staticmethod
+    def shape(nodes: list[Behaviour]) -> tuple:
+        """What the written code depends on: per node its class (which methods it keeps from py_trees, hence
+        which hooks and stops there are), its memory and its number of children."""
+        return tuple((type(n), getattr(n, "memory", None), len(n.children)) for n in nodes)
+
     def compile(self, root: Behaviour) -> Tick:
-        self.emit(root, "        ")
-        params = ", ".join(f"v{k}" for k in range(len(self.values)))
-        source = "\n".join([f"def make({params}):", "    def tick():", *self.lines, "        return s",
-                             "    return tick"])
-        make = _MADE.get(source)
-        if make is None:
+        nodes = self.walk(root)
+        shape = self.shape(nodes)
+        made = _MADE.get(shape)
+        if made is None:
+            self.emit(root, "        ")
+            params = ", ".join(f"v{k}" for k in range(len(self.values)))
+            source = "\n".join([f"def make({params}):", "    def tick():", *self.lines, "        return s",
+                                 "    return tick"])
             scope = {"RUNNING": RUNNING, "SUCCESS": SUCCESS, "FAILURE": FAILURE, "INVALID": INVALID,
                      "_STATUSES": _STATUSES, "_checked": _checked}
             exec(compile(source, "<hrt.tick_engine straight-line tick>", "exec"), scope)
-            make = _MADE[source] = scope["make"]
-        return make(*self.values)
+            place = {id(n): k for k, n in enumerate(nodes)}
+            recipe = tuple((what, place[node_id]) for what, node_id in self.names)  # names: in argument order
+            made = _MADE[shape] = (scope["make"], recipe, self.inlined)
+            self.engine.inlined += self.inlined
+            return scope["make"](*self.values)
+        make, recipe, inlined = made
+        self.engine.inlined += inlined
+        return make(*[self.argument(what, nodes[k]) for what, k in recipe])
+
+    def argument(self, what: str, node: Behaviour) -> object:
+        """The factory's argument ``what`` of ``node``, as :meth:`emit` takes it."""
+        if what == "node":
+            return node
+        if what == "tick":
+            return self.engine._compile(node)
+        if what == "stop":  # _stop_or_none and _finish_or_none give _stop_of when they give a stop at all
+            return self.engine._stop_of(node)
+        if what == "update":
+            return node.update
+        return _hook(node, what)  # initialise, terminate
 
     def out(self, indent: str, line: str) -> None:
         self.lines.append(indent + line)
@@ -410,13 +453,13 @@ class _Straight:
     def emit(self, node: Behaviour, ind: str) -> None:
         """Code that ticks ``node`` and leaves its new status in ``s``."""
         if _straight(node):
-            self.engine.inlined += 1
+            self.inlined += 1
             if type(node).tick is Sequence.tick:
                 self.sequence(node, ind)
             else:
                 self.selector(node, ind)
         elif _plain_leaf(node):
-            self.engine.inlined += 1
+            self.inlined += 1
             self.leaf(node, ind)
         else:
             tick = self.ref(("tick", id(node)), self.engine._compile(node))

@@ -122,11 +122,17 @@ def snapshot(root: py_trees.behaviour.Behaviour) -> list[tuple]:
             for node in nodes]
 
 
-@pytest.mark.parametrize("inline", [True, False], ids=["straight-line", "closures"])
+@pytest.mark.parametrize("inline, shape_seen", [(True, False), (True, True), (False, False)],
+                         ids=["straight-line", "straight-line of a shape written before", "closures"])
 @pytest.mark.parametrize("seed", range(400))
-def test_the_engine_makes_every_call_py_trees_makes_in_the_same_order(seed, inline):
-    log_ref, log_lean = [], []
+def test_the_engine_makes_every_call_py_trees_makes_in_the_same_order(seed, inline, shape_seen):
+    import hrt.tick_engine as tick_engine
+
+    log_ref, log_lean, log_first = [], [], []
     reference, lean = random_tree(seed, log_ref), random_tree(seed, log_lean)
+    tick_engine._MADE.clear()
+    if shape_seen:  # a tree of the same shape first: the lean one's code is not written again but reused
+        TickEngine(random_tree(seed, log_first), inline=inline)
     engine = TickEngine(lean, inline=inline)
     for tick in range(25):
         reference.tick_once()
@@ -134,6 +140,7 @@ def test_the_engine_makes_every_call_py_trees_makes_in_the_same_order(seed, inli
         assert status == reference.status, f"tick {tick}"
         assert log_lean == log_ref, f"tick {tick}"
         assert snapshot(lean) == snapshot(reference), f"tick {tick}"
+    assert log_first == []  # the reused code ticks the lean tree's own nodes, not the first tree's
 
 
 def test_the_random_trees_exercise_preemption_memory_and_foreign_nodes():
