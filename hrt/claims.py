@@ -34,7 +34,14 @@ class Verdict:
 
 
 def _log_ratio(a: float, b: float) -> float:
-    return math.log(a / b) if a > 0 and b > 0 and math.isfinite(a) and math.isfinite(b) else math.nan
+    """``log(a / b)`` of two means (>= 0, possibly infinite: an energy per rescued victim when none was): +inf
+    or -inf when only one of them is 0 or infinite (18 rescued against 0 is an order, by as far as it goes),
+    nan for a tie there (0 and 0, or both infinite) and for a value that is no mean at all."""
+    if math.isnan(a) or math.isnan(b) or a < 0 or b < 0:
+        return math.nan
+    if 0 < a < math.inf and 0 < b < math.inf:
+        return math.log(a / b)
+    return math.nan if a == b else (math.inf if a > b else -math.inf)
 
 
 def verdicts(experiment: ExperimentResult) -> dict[str, Verdict]:

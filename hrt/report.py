@@ -66,11 +66,23 @@ def orderings(experiment: ExperimentResult) -> list[Ordering]:
     return found
 
 
-def smallest_spread(experiment: ExperimentResult, metric: str) -> str | None:
-    """The scenario whose trials spread least (relative standard deviation)."""
+def least_spread(experiment: ExperimentResult, metric: str) -> list[str]:
+    """The scenarios whose trials spread least (relative standard deviation), all of them when several share
+    the smallest (a tie at zero spread, as whole rounds make on some maps); none with fewer than two trials
+    (no spread to compare)."""
+    if experiment.trials < 2:
+        return []
     spreads = {s.name: experiment.summary(s.name, metric).cv for s in experiment.scenarios}
     finite = {n: v for n, v in spreads.items() if math.isfinite(v)}
-    return min(finite, key=lambda n: (finite[n], n)) if finite else None
+    least = min(finite.values(), default=math.nan)
+    return [n for n, v in finite.items() if v == least]
+
+
+def smallest_spread(experiment: ExperimentResult, metric: str) -> str | None:
+    """The one scenario whose trials spread least; None when no one scenario does (see :func:`least_spread`: a
+    tie names no steadiest team, as the sweep's spread claim counts it)."""
+    least = least_spread(experiment, metric)
+    return least[0] if len(least) == 1 else None
 
 
 def ratio_rows(experiment: ExperimentResult) -> list[tuple[str, str, float, float | None]]:

@@ -8,7 +8,7 @@ import msgspec
 import numpy as np
 import pytest
 
-from hrt import claims
+from hrt import claims, report as experiment_report
 from hrt.capabilities import RobotKind
 from hrt.experiment import ExperimentResult, run_experiment
 from hrt.mapfamily import PAPER_FAMILY, draw_map, scenarios_on
@@ -75,6 +75,31 @@ def test_verdicts_and_margins_on_made_up_trials():
     assert not w["rescued"].holds and w["rescued"].margin == pytest.approx(math.log(62 / 70))
     # and six carriers that never vary are steadier than the cooperative team that does
     assert not w["spread"].holds and w["spread"].margin == -math.inf
+
+
+def test_a_team_that_rescues_none_is_last_of_the_ordering_and_a_tie_at_zero_is_no_order():
+    # 30 > 18 > 9 > 0 (a hard map or a short mission): the order holds, as hrt experiment says, its closest
+    # finite pair the margin; 0 and 0 at the bottom is a tie, not an order
+    energy = {"3C3O-C": [5.0, 5.0], "6O": [9.0, 9.0], "3C3O-NC": [7.0, 7.0], "6C": [6.0, 6.0]}
+    zero = fake({"3C3O-C": [30, 30], "6O": [18, 18], "3C3O-NC": [9, 9], "6C": [0, 0]}, energy)
+    v = claims.verdicts(zero)["rescued"]
+    assert v.holds and v.margin == pytest.approx(math.log(30 / 18))
+    assert experiment_report.orderings(zero)[0].holds
+    tie = fake({"3C3O-C": [30, 30], "6O": [18, 18], "3C3O-NC": [0, 0], "6C": [0, 0]}, energy)
+    assert not claims.verdicts(tie)["rescued"].holds and math.isnan(claims.verdicts(tie)["rescued"].margin)
+    inverted = fake({"3C3O-C": [30, 30], "6O": [0, 0], "3C3O-NC": [9, 9], "6C": [3, 3]}, energy)
+    assert not claims.verdicts(inverted)["rescued"].holds and claims.verdicts(inverted)["rescued"].margin == -math.inf
+
+
+def test_a_tie_at_the_smallest_spread_or_a_single_trial_names_no_steadiest_team():
+    energy = {n: [5.0, 5.0] for n in PAPER_SCENARIOS}
+    tie = fake({"3C3O-C": [30, 34], "6O": [18, 18], "3C3O-NC": [9, 9], "6C": [10, 14]}, energy)
+    assert experiment_report.least_spread(tie, "rescued") == ["6O", "3C3O-NC"]
+    assert experiment_report.smallest_spread(tie, "rescued") is None
+    one = fake({"3C3O-C": [30], "6O": [18], "3C3O-NC": [9], "6C": [10]}, {n: [5.0] for n in PAPER_SCENARIOS})
+    assert experiment_report.smallest_spread(one, "rescued") is None
+    steady = fake({"3C3O-C": [30, 30], "6O": [18, 20], "3C3O-NC": [9, 12], "6C": [10, 14]}, energy)
+    assert experiment_report.smallest_spread(steady, "rescued") == "3C3O-C"
 
 
 def test_wilson_interval_matches_the_textbook_values():

@@ -115,9 +115,11 @@ def run(args: argparse.Namespace) -> int:
         print_table(console, ratio_table)
     for ordering in report.orderings(experiment):
         console.print(str(ordering))
-    steadiest = report.smallest_spread(experiment, "rescued")
-    if steadiest and len(scenarios) > 1:
-        console.print(f"smallest spread between trials (rescued, std/mean): {steadiest}")
+    if len(scenarios) > 1:
+        least = report.least_spread(experiment, "rescued")
+        what = ("none: one trial per scenario has no spread" if experiment.trials < 2 else
+                least[0] if len(least) == 1 else f"none: a tie between {', '.join(least)}")
+        console.print(f"smallest spread between trials (rescued, std/mean): {what}")
     if args.out is not None:
         console.print(f"wrote {args.out / 'results.json'}, {args.out / 'results.csv'}"
                       + ("" if args.no_figure else f", {args.out / 'figure.png'}"))
