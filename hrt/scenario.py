@@ -220,8 +220,8 @@ def check_simulation(sim: SimulationSpec, where: str) -> None:
 
 
 def check_world(world: WorldSpec, where: str) -> None:
-    """What the field types cannot say: every rectangle has its minimum below its maximum, and every victim site
-    (a building where victims lie) is in the rescue area: the victims are drawn around the sites and kept in the
+    """What the field types cannot say: every rectangle has its minimum below its maximum, the shelter and the
+    charger are in the area, and every victim site (a building where victims lie) is in the rescue area: the victims are drawn around the sites and kept in the
     rescue area, so those of a site outside it would all lie on its edge."""
     for name in ("area", "rescue_area"):
         rect = getattr(world, name)
@@ -230,6 +230,13 @@ def check_world(world: WorldSpec, where: str) -> None:
             if not low < high:
                 raise UserInputError(
                     f"{where}: world.{name}: {axis}_min_m ({low:g}) must be below {axis}_max_m ({high:g})")
+    a = world.area
+    for name in ("shelter", "charger"):  # robots start there and come back: one outside the area is unreachable
+        place = getattr(world, name)
+        if not a.contains(place.x_m, place.y_m):
+            raise UserInputError(
+                f"{where}: world.{name}: ({place.x_m:g}, {place.y_m:g}) is outside the area "
+                f"(x {a.x_min_m:g}..{a.x_max_m:g}, y {a.y_min_m:g}..{a.y_max_m:g})")
     r = world.rescue_area
     for k, (x, y) in enumerate(world.victim_sites):
         if not r.contains(x, y):
@@ -404,6 +411,22 @@ def cut_off_note(scenario: Scenario) -> str:
     shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
     return (f"note: scenario {scenario.name} now ends at {end_s:g} s, before {len(names)} of its scripted entries "
             f"({shown}): they will not happen")
+
+
+def rescue_note(scenario: Scenario) -> str:
+    """A line saying why the team can rescue no victim, or some of them never ("" when nothing stands in the
+    way): a team with no robot that carries victims, or victims that need a resource first and no robot that
+    brings one. Such a scenario is still run (it may be the point of a study), but 0 rescued should not come
+    as a surprise."""
+    specs = [scenario.robots.kind(kind) for kind, count in scenario.team.items() if count > 0]
+    if not any(spec is not None and spec.capacity > 0 for spec in specs):
+        return (f"note: scenario {scenario.name}: no robot of its team carries victims (capacity 0): "
+                f"it cannot rescue any")
+    share = scenario.world.needs_supply_fraction
+    if share > 0 and not any(spec is not None and spec.resources > 0 for spec in specs):
+        return (f"note: scenario {scenario.name}: {100 * share:g} % of its victims need a resource before they "
+                f"can be carried, and no robot of its team brings one (resources 0): those cannot be rescued")
+    return ""
 
 
 def check_script(scenario: Scenario, where: str) -> None:

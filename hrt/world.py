@@ -39,6 +39,9 @@ class Rect(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         return self.x_min_m <= x_m <= self.x_max_m and self.y_min_m <= y_m <= self.y_max_m
 
 
+MAX_VICTIMS = 1_000_000  # victims of one map (the 3000-robot bench has 6000)
+
+
 class Place(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """A place with berths: robots park on their own berth, spaced apart, so that they never collide there."""
 
@@ -73,10 +76,12 @@ class WorldSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     shelter: Place
     charger: Place
     rescue_area: Rect  # where victims lie (uniformly at random)
-    victims: Annotated[int, msgspec.Meta(ge=0)]
+    # at most MAX_VICTIMS: every trial holds a few arrays of that length and each sensing scans them, so a
+    # hundred million (a typo's worth) ran out of memory or on for minutes instead of being refused
+    victims: Annotated[int, msgspec.Meta(ge=0, le=MAX_VICTIMS)]
     # Victims lie in clusters (collapsed buildings): this many centres, uniform in the rescue area, victims
     # spread around them with this standard deviation. 0 clusters: victims uniform over the rescue area.
-    victim_clusters: Annotated[int, msgspec.Meta(ge=0)] = 0
+    victim_clusters: Annotated[int, msgspec.Meta(ge=0, le=MAX_VICTIMS)] = 0
     cluster_spread_m: Positive = 3.0
     # Fixed cluster centres (the buildings of the map), as [x_m, y_m] pairs: victims vary from trial to
     # trial, the buildings do not. When given, ``victim_clusters`` is not used.

@@ -8,7 +8,7 @@ import pytest
 from hrt.capabilities import RobotKind
 from hrt.errors import UserInputError
 from hrt.runner import Trial
-from hrt.scenario import load_scenario, packaged_names, parse_scenario
+from hrt.scenario import load_scenario, packaged_names, parse_scenario, rescue_note
 from hrt.world import VictimStatus
 
 
@@ -33,6 +33,30 @@ def test_a_victim_site_outside_the_rescue_area_is_named(tmp_path):
     (tmp_path / "s.toml").write_text('name = "s"\nmap = "far.toml"\n[team]\nobserver = 2\n')
     with pytest.raises(UserInputError, match=r"victim_sites\[0\]: \(500, 500\) is outside the rescue area \(x -25"):
         load_scenario(str(tmp_path / "s.toml"))
+
+
+def test_a_shelter_or_charger_outside_the_area_and_a_typos_worth_of_victims_are_refused_by_name():
+    base = 'name = "x"\n[team]\ncarrier = 1\n[map]\nbase = "paper"\n'
+    with pytest.raises(UserInputError, match=r"world.shelter: \(1000, 0\) is outside the area \(x -40..40"):
+        parse_scenario(base + "[map.world.shelter]\nx_m = 1000.0\n", "x.toml")
+    with pytest.raises(UserInputError, match=r"world.charger: \(0, -500\) is outside the area"):
+        parse_scenario(base + "[map.world.charger]\ny_m = -500.0\n", "x.toml")
+    with pytest.raises(UserInputError, match=r"<= 1000000 - at `\$.world.victims`"):
+        parse_scenario(base + "[map.world]\nvictims = 100000000\n", "x.toml")
+    assert parse_scenario(base + "[map.world]\nvictims = 1000000\n", "x.toml").world.victims == 1_000_000
+
+
+def test_a_team_that_cannot_rescue_is_told_so_and_the_packaged_ones_are_not():
+    paper = '[map]\nbase = "paper"\n'
+    suppliers = parse_scenario('name = "s"\n[team]\nsupplier = 4\n' + paper, "s.toml")
+    assert "no robot of its team carries victims" in rescue_note(suppliers)
+    needing = parse_scenario('name = "n"\n[team]\ncarrier = 3\nobserver = 3\n' + paper
+                             + "[map.world]\nneeds_supply_fraction = 0.5\n", "n.toml")
+    assert "50 % of its victims need a resource" in rescue_note(needing)
+    mixed = parse_scenario('name = "m"\n[team]\ncarrier = 3\nsupplier = 1\n' + paper
+                           + "[map.world]\nneeds_supply_fraction = 0.5\n", "m.toml")
+    assert rescue_note(mixed) == ""
+    assert [n for n in packaged_names("scenarios") if rescue_note(load_scenario(n))] == []
 
 
 def test_unknown_map_and_unknown_fields_are_named():

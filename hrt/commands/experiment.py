@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.executors import executor_for
     from hrt.experiment import run_experiment
     from hrt.output import out_folder, print_table, stdout_console, tell
-    from hrt.scenario import PAPER_SCENARIOS, cut_off_note, load_scenario
+    from hrt.scenario import PAPER_SCENARIOS, cut_off_note, load_scenario, rescue_note
 
     if args.trials < 1:
         raise UserInputError(f"--trials must be at least 1, got {args.trials}")
@@ -53,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise UserInputError(f"--workers must be at least 1, got {args.workers}")
     scenarios = [load_scenario(name) for name in (args.scenario or PAPER_SCENARIOS)]
+    for scenario in scenarios:
+        tell(rescue_note(scenario))
     if args.duration is not None:
         scenarios = [s.with_duration(args.duration) for s in scenarios]
         for scenario in scenarios:
