@@ -43,9 +43,15 @@ def _missing_folders(path: Path) -> list[Path]:
     return missing[::-1]
 
 
-def make_out_folder(path: Path) -> list[Path]:
+def make_out_folder(path: Path, files: tuple[str, ...] = ()) -> list[Path]:
     """Make ``path`` (and its missing parents); the folders made, outermost first. UserInputError (one line naming
-    the folder and the reason) when it cannot be made or written to."""
+    the folder and the reason) when it cannot be made or written to, or when one of the ``files`` the command
+    will write there is something else than a file (a folder of that name)."""
+    for name in files:
+        target = path / name
+        if target.exists() and not target.is_file():
+            raise UserInputError(f"--out {str(path)!r}: {name} there is not a file (a folder?), and the run writes "
+                                 f"that file: nothing was run")
     missing = _missing_folders(path)
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -57,13 +63,14 @@ def make_out_folder(path: Path) -> list[Path]:
 
 
 @contextlib.contextmanager
-def out_folder(path: Path | None) -> Iterator[Path | None]:
-    """``with out_folder(args.out):`` around a command's run: the folder is made on entry (nothing when ``path``
-    is None); if the body raises, the folders made on entry are removed again when still empty."""
+def out_folder(path: Path | None, files: tuple[str, ...] = ()) -> Iterator[Path | None]:
+    """``with out_folder(args.out, files):`` around a command's run: the folder is made on entry (nothing when
+    ``path`` is None) and the ``files`` it will write there checked (:func:`make_out_folder`); if the body raises,
+    the folders made on entry are removed again when still empty."""
     if path is None:
         yield None
         return
-    made = make_out_folder(path)
+    made = make_out_folder(path, files)
     try:
         yield path
     except BaseException:

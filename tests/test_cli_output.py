@@ -43,6 +43,22 @@ def test_an_out_folder_under_a_plain_file_is_one_line_before_the_run(command, tm
     assert plain.read_text() == "not a folder\n"
 
 
+@pytest.mark.parametrize("command, written", [
+    (["experiment", "--scenario", "6C", "--trials", "1", "--workers", "1"], "results.json"),
+    (["experiment", "--scenario", "6C", "--trials", "1", "--workers", "1"], "figure.png"),
+    (["sweep", "--maps", "1", "--trials", "1", "--workers", "1"], "sweep.png"),
+    (["run-mission", "examples/missions/medic.toml"], "log.jsonl"),
+])
+def test_a_folder_where_the_run_writes_a_file_is_one_line_before_the_run(command, written, tmp_path, capsys,
+                                                                          nothing_runs):
+    (tmp_path / written).mkdir()
+    (tmp_path / "kept.csv").write_text("an earlier run's\n")
+    assert main([*command, "--out", str(tmp_path)]) == 2
+    err = one_error_line(capsys)
+    assert f"--out {str(tmp_path)!r}: {written} there is not a file" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([written, "kept.csv"])  # nothing written
+
+
 def test_an_out_folder_the_system_will_not_make_is_one_line(tmp_path, capsys, nothing_runs):
     # /proc refuses new folders even to root (ENOENT); elsewhere a read-only folder stands in for it
     import os

@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         scenarios = [s.with_duration(args.duration) for s in scenarios]
         for scenario in scenarios:
             tell(cut_off_note(scenario))
-    with out_folder(args.out):  # made before the trials run; removed again if they fail
+    files = ("results.json", "results.csv") + (() if args.no_figure else ("figure.png",))
+    with out_folder(args.out, files):  # made (and its files checked) before the trials run; removed if they fail
         err = Console(stderr=True)
         total = args.trials * len(scenarios)
         # the bar only on a terminal: on a pipe or file rich would leave an empty line on stderr for it

@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise UserInputError(f"--seed must be >= 0, got {args.seed}")
     scenario = load_scenario(args.scenario)  # a robot-only scenario runs with form_teams, and asserts nothing
-    with out_folder(args.out):  # made before the trial runs; removed again if it fails
+    with out_folder(args.out, ("log.jsonl", "result.json")):  # made and checked before the trial runs
         trial = Trial(scenario, args.seed)
         result = trial.run()
     session = trial.session

@@ -47,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
     fam = family(args.family)
     if not 1 <= args.maps <= sweeps.MAX_MAPS:
         raise UserInputError(f"--maps must be between 1 and {sweeps.MAX_MAPS}, got {args.maps}")
-    with out_folder(args.out):  # made before the trials run; removed again if they fail
+    files = ("sweep.json", "sweep.csv") + (() if args.no_figure else ("sweep.png",))
+    with out_folder(args.out, files):  # made (and its files checked) before the trials run; removed if they fail
         executor = executor_for(args.workers, args.cluster)
         total = args.maps * len(fam.scenarios) * max(args.trials, 0)
         try:
