@@ -362,8 +362,14 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
             if reason:
                 raise UserInputError(f"{where}: requests[{k}] ({request['kind']} for {request['human']}): {reason}")
     check_script(scenario, where)
+    safety_m = scenario.simulation.safety_distance_m
     for place_name in ("shelter", "charger"):
         place = getattr(scenario.world, place_name)
+        if scenario.team_size > 1 and place.berth_spacing_m < safety_m:
+            raise UserInputError(
+                f"{where}: the {place_name}'s berths are {place.berth_spacing_m:g} m apart, closer than the safety "
+                f"distance ({safety_m:g} m): robots parked side by side there would break it (space the berths "
+                f"at least that far apart, or lower simulation.safety_distance_m)")
         berths = place.berths_per_row * place.rows
         if scenario.team_size > berths:
             raise UserInputError(

@@ -46,6 +46,17 @@ def test_a_shelter_or_charger_outside_the_area_and_a_typos_worth_of_victims_are_
     assert parse_scenario(base + "[map.world]\nvictims = 1000000\n", "x.toml").world.victims == 1_000_000
 
 
+def test_berths_closer_than_the_safety_distance_are_refused_by_name():
+    base = 'name = "x"\n[team]\ncarrier = 2\n[map]\nbase = "paper"\n'
+    with pytest.raises(UserInputError, match=r"shelter's berths are 2 m apart, closer than the safety distance \(2.5 m\)"):
+        parse_scenario(base + "[map.simulation]\nsafety_distance_m = 2.5\n", "x.toml")
+    spaced = base + "[map.simulation]\nsafety_distance_m = 2.5\n[map.world.shelter]\nberth_spacing_m = 2.5\n"
+    with pytest.raises(UserInputError, match=r"charger's berths are 2 m apart"):
+        parse_scenario(spaced, "x.toml")
+    alone = 'name = "x"\n[team]\ncarrier = 1\n[map]\nbase = "paper"\n[map.simulation]\nsafety_distance_m = 3.0\n'
+    assert parse_scenario(alone, "x.toml").simulation.safety_distance_m == 3.0  # one robot parks next to nobody
+
+
 def test_a_team_that_cannot_rescue_is_told_so_and_the_packaged_ones_are_not():
     paper = '[map]\nbase = "paper"\n'
     suppliers = parse_scenario('name = "s"\n[team]\nsupplier = 4\n' + paper, "s.toml")
