@@ -112,6 +112,16 @@ def print_table(console, table) -> None:
         console.width = width
 
 
+def stale_figure_note(out: Path | None, figure: str, no_figure: bool) -> str:
+    """A note when ``--no-figure`` leaves an earlier run's ``figure`` in ``out`` beside the new results ("" when
+    not): it is not removed (it may be all that is left of that run), but it no longer shows what the folder's
+    results say."""
+    if out is None or not no_figure or not (out / figure).is_file():
+        return ""
+    return (f"note: --out {str(out)!r} keeps the {figure} of an earlier run (--no-figure writes none): it does not "
+            f"show these results")
+
+
 def tell(note: str) -> None:
     """A note for the user on stderr, beside the command's output (nothing when ``note`` is empty)."""
     if note:

@@ -59,6 +59,17 @@ def test_a_folder_where_the_run_writes_a_file_is_one_line_before_the_run(command
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([written, "kept.csv"])  # nothing written
 
 
+def test_an_earlier_runs_figure_left_by_no_figure_is_named_and_kept(tmp_path):
+    from hrt.output import stale_figure_note
+
+    (tmp_path / "figure.png").write_bytes(b"an earlier run's figure")
+    assert "keeps the figure.png of an earlier run" in stale_figure_note(tmp_path, "figure.png", no_figure=True)
+    assert stale_figure_note(tmp_path, "figure.png", no_figure=False) == ""  # it is written anew
+    assert stale_figure_note(tmp_path, "sweep.png", no_figure=True) == ""
+    assert stale_figure_note(None, "figure.png", no_figure=True) == ""
+    assert (tmp_path / "figure.png").read_bytes() == b"an earlier run's figure"
+
+
 def test_an_out_folder_the_system_will_not_make_is_one_line(tmp_path, capsys, nothing_runs):
     # /proc refuses new folders even to root (ENOENT); elsewhere a read-only folder stands in for it
     import os

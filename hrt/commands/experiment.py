@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.experiment import run_experiment
-    from hrt.output import out_folder, print_table, stdout_console, tell
+    from hrt.output import out_folder, print_table, stale_figure_note, stdout_console, tell
     from hrt.scenario import PAPER_SCENARIOS, cut_off_note, load_scenario, rescue_note
 
     if args.trials < 1:
@@ -60,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         for scenario in scenarios:
             tell(cut_off_note(scenario))
     files = ("results.json", "results.csv") + (() if args.no_figure else ("figure.png",))
+    tell(stale_figure_note(args.out, "figure.png", args.no_figure))
     with out_folder(args.out, files):  # made (and its files checked) before the trials run; removed if they fail
         err = Console(stderr=True)
         total = args.trials * len(scenarios)

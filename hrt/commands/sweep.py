@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.executors import executor_for
     from hrt.mapfamily import PARAMETERS, family
-    from hrt.output import out_folder, print_table, stdout_console
+    from hrt.output import out_folder, print_table, stale_figure_note, stdout_console, tell
 
     if args.workers is not None and args.workers < 1:
         raise UserInputError(f"--workers must be at least 1, got {args.workers}")
@@ -48,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.maps <= sweeps.MAX_MAPS:
         raise UserInputError(f"--maps must be between 1 and {sweeps.MAX_MAPS}, got {args.maps}")
     files = ("sweep.json", "sweep.csv") + (() if args.no_figure else ("sweep.png",))
+    tell(stale_figure_note(args.out, "sweep.png", args.no_figure))
     with out_folder(args.out, files):  # made (and its files checked) before the trials run; removed if they fail
         executor = executor_for(args.workers, args.cluster)
         total = args.maps * len(fam.scenarios) * max(args.trials, 0)
