@@ -285,6 +285,9 @@ def _read_part(ref: str, folder: str, base: Path | None, where: str) -> tuple[st
     if ref in packaged_names(folder):
         text = (resources.files("hrt") / "data" / folder / f"{ref}.toml").read_text()
         return ref, _read_toml(text, f"{folder}/{ref}.toml"), f"{folder}/{ref}.toml"
+    if ref.endswith(".toml"):  # a path, then: it names no file (a missing one, or a folder)
+        what = "is not a file" if candidate.exists() else "not found"
+        raise UserInputError(f"{where}: {folder[:-1]} file {str(candidate)!r} {what}")
     known = ", ".join(packaged_names(folder))
     raise UserInputError(f"{where}: unknown {folder[:-1]} {ref!r} (known: {known}, or a path to a .toml file)")
 
@@ -523,7 +526,8 @@ def load_scenario(name_or_path: str) -> Scenario:
     path = Path(name_or_path)
     if name_or_path.endswith(".toml") or path.is_file():
         if not path.is_file():
-            raise UserInputError(f"scenario file {name_or_path!r} not found")
+            what = "is not a file" if path.exists() else "not found"
+            raise UserInputError(f"scenario file {name_or_path!r} {what}")
         return parse_scenario(read_user_text(path, "scenario"), str(path), base=path.parent)
     if name_or_path not in packaged_names("scenarios"):
         known = ", ".join(packaged_names("scenarios"))

@@ -70,6 +70,17 @@ def test_a_team_that_cannot_rescue_is_told_so_and_the_packaged_ones_are_not():
     assert [n for n in packaged_names("scenarios") if rescue_note(load_scenario(n))] == []
 
 
+def test_a_map_or_scenario_path_that_is_no_file_says_so(tmp_path):
+    with pytest.raises(UserInputError, match=r"map file '.*nonexistent.toml' not found"):
+        parse_scenario('name = "x"\nmap = "nonexistent.toml"\n[team]\ncarrier = 1\n', "x.toml", base=tmp_path)
+    (tmp_path / "robots.toml").mkdir()
+    with pytest.raises(UserInputError, match=r"robot file '.*robots.toml' is not a file"):
+        parse_scenario('name = "x"\nrobots = "robots.toml"\n[team]\ncarrier = 1\n', "x.toml", base=tmp_path)
+    (tmp_path / "s.toml").mkdir()
+    with pytest.raises(UserInputError, match=r"scenario file '.*s.toml' is not a file"):
+        load_scenario(str(tmp_path / "s.toml"))
+
+
 def test_unknown_map_and_unknown_fields_are_named():
     with pytest.raises(UserInputError, match="unknown map 'atlantis'"):
         parse_scenario('name = "x"\nmap = "atlantis"\n[team]\ncarrier = 1\n', "x.toml")
