@@ -8,6 +8,7 @@ The published numbers are the authors' ten trials per scenario (shipped as
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import tomllib
@@ -19,6 +20,7 @@ import msgspec
 
 from hrt.experiment import ExperimentResult
 from hrt.metrics import Summary, TrialResult, summarise
+from hrt.scenario import Scenario
 
 METRICS = {"rescued": "rescued", "energy_per_rescued": "energy per rescued (% of a battery)"}
 
@@ -34,11 +36,29 @@ def published() -> dict:
     return tomllib.loads(text)
 
 
-def published_summary(name: str, metric: str) -> Summary | None:
-    scenario = published()["scenarios"].get(name)
-    if scenario is None:
+def published_summary(name: str, metric: str, scenario: Scenario | None = None) -> Summary | None:
+    """The authors' trials of the paper scenario ``name``; with ``scenario``, only when it is that scenario
+    (:func:`is_published`), so that a file that borrows a paper name is not shown beside the paper's numbers."""
+    trials = published()["scenarios"].get(name)
+    if trials is None or (scenario is not None and not is_published(scenario)):
         return None
-    return summarise([float(v) for v in scenario[metric]])
+    return summarise([float(v) for v in trials[metric]])
+
+
+def is_published(scenario: Scenario) -> bool:
+    """Whether ``scenario`` is the packaged paper scenario of its name, in everything but its labels and its
+    duration (a shorter run of the paper's scenario is still compared with the paper, with a note)."""
+    from hrt.scenario import load_scenario, packaged_names
+
+    if scenario.name not in published()["scenarios"] or scenario.name not in packaged_names("scenarios"):
+        return False
+    paper = load_scenario(scenario.name)
+
+    def essence(s: Scenario) -> Scenario:
+        return dataclasses.replace(s, description="", map_name="", robots_name="",
+                                   simulation=msgspec.structs.replace(s.simulation, duration_s=1.0))
+
+    return essence(scenario) == essence(paper)
 
 
 @dataclass(frozen=True)
@@ -88,12 +108,12 @@ def smallest_spread(experiment: ExperimentResult, metric: str) -> str | None:
 def ratio_rows(experiment: ExperimentResult) -> list[tuple[str, str, float, float | None]]:
     """(metric, 'A / B', ours, published) for consecutive scenarios of each ordering."""
     rows = []
-    names = {s.name for s in experiment.scenarios}
+    by_name = {s.name: s for s in experiment.scenarios}
     for metric, chain in ORDERINGS.items():
-        present = [n for n in chain if n in names]
+        present = [n for n in chain if n in by_name]
         for a, b in zip(present, present[1:]):
             ours = _ratio(experiment.summary(a, metric).mean, experiment.summary(b, metric).mean)
-            pa, pb = published_summary(a, metric), published_summary(b, metric)
+            pa, pb = published_summary(a, metric, by_name[a]), published_summary(b, metric, by_name[b])
             theirs = _ratio(pa.mean, pb.mean) if pa and pb else None
             rows.append((metric, f"{a} / {b}", ours, theirs))
     return rows
@@ -111,7 +131,7 @@ def results_document(experiment: ExperimentResult) -> dict:
                  "map": scenario.map_name, "robots": scenario.robots_name}
         for metric in METRICS:
             ours = experiment.summary(scenario.name, metric)
-            theirs = published_summary(scenario.name, metric)
+            theirs = published_summary(scenario.name, metric, scenario)
             entry[metric] = {"ours": msgspec.to_builtins(ours) | {"cv": ours.cv},
                              "published": None if theirs is None else msgspec.to_builtins(theirs) | {"cv": theirs.cv}}
         summaries[scenario.name] = entry

@@ -102,6 +102,17 @@ def test_a_tie_at_the_smallest_spread_or_a_single_trial_names_no_steadiest_team(
     assert experiment_report.smallest_spread(steady, "rescued") == "3C3O-C"
 
 
+def test_the_papers_numbers_are_shown_only_beside_the_papers_scenario():
+    from hrt.scenario import parse_scenario
+
+    paper = load_scenario("6C")
+    assert experiment_report.published_summary("6C", "rescued", paper).mean == pytest.approx(52.8)
+    assert experiment_report.published_summary("6C", "rescued", paper.with_duration(60.0)) is not None
+    faster = parse_scenario('name = "6C"\n[team]\ncarrier = 6\n[map]\nbase = "paper"\n'
+                            '[robots]\nbase = "paper"\n[robots.carrier]\nspeed_m_s = 2.0\n', "6C.toml")
+    assert experiment_report.published_summary("6C", "rescued", faster) is None  # only the name is the paper's
+
+
 def test_wilson_interval_matches_the_textbook_values():
     # Wilson score intervals at 95 % (e.g. Newcombe 1998, Table I): 0/10 -> 0-0.278, 5/10 -> 0.237-0.763
     assert (claims.fraction(0, 10).low, claims.fraction(0, 10).high) == pytest.approx((0.0, 0.2775), abs=1e-4)

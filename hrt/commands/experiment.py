@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         row = [scenario.name]
         for metric in ("rescued", "energy_per_rescued"):
             ours = experiment.summary(scenario.name, metric)
-            theirs = report.published_summary(scenario.name, metric)
+            theirs = report.published_summary(scenario.name, metric, scenario)
             counted = "" if ours.n == args.trials else f" (n={ours.n}/{args.trials})"
             row.append("-" if ours.n == 0 else f"{ours.mean:.1f}±{ours.std:.1f}{counted}")
             row.append("-" if theirs is None else f"{theirs.mean:.1f}±{theirs.std:.1f}")
