@@ -38,6 +38,8 @@ def test_the_console_script_prints_the_tables():
     for label in ("hc", "hs", "ho", "e1", "e2", "e3", "e4", "hr_com", "ehe_com"):
         assert re.search(rf"\b{label}\b", out.stdout)
     assert out.stderr == ""
+    # the composition table shows a few of the teams of 6 (28 of three kinds) and says so
+    assert "the best 8 of 28 compositions by E[U]; all of them in --json" in out.stdout
 
 
 def test_json_teams_match_the_formulas_on_the_default_profile(report):

@@ -31,6 +31,7 @@ SCHEMA = "hrt.theory/1"
 DEFAULT_SEED = 1
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
+SHOWN_COMPOSITIONS = 8  # rows of the composition table (the JSON has every composition)
 MAX_DRAWS = 3e8  # rounds drawn by one run; about 20 s on the project's machines
 ROUND_BY_ROUND = 600  # draws a round of the Monte Carlo with batteries costs besides its samples' (30 us of Python)
 C, S, O = RobotKind.CARRIER, RobotKind.SUPPLIER, RobotKind.OBSERVER
@@ -478,10 +479,13 @@ def _render(report: TheoryReport) -> None:
 
     comp = report.composition
     need = ", ".join(f"{name} >= {_g(v)}" for name, v in comp.requirement.items()) or "none"
-    table = Table(title=f"Team composition (rescue_mission_problem): N = {comp.team_size}, TC: {need}")
+    shown = min(SHOWN_COMPOSITIONS, len(comp.candidates))
+    table = Table(title=f"Team composition (rescue_mission_problem): N = {comp.team_size}, TC: {need}",
+                  caption=None if shown == len(comp.candidates) else
+                  f"the best {shown} of {len(comp.candidates)} compositions by E[U]; all of them in --json")
     for name in ("rank", "carriers", "suppliers", "observers", "λ s", "rounds", "E[U]", "E[E] kJ", "meets TC"):
         table.add_column(name, justify="right")
-    for rank, row in enumerate(comp.candidates[:8], start=1):
+    for rank, row in enumerate(comp.candidates[:SHOWN_COMPOSITIONS], start=1):
         table.add_row(str(rank), str(row.carriers), str(row.suppliers), str(row.observers), _g(row.lam_s),
                       _g(row.rounds), _g(row.utility), _g(row.energy_j / 1000), _yes(row.feasible))
     print_table(console, table)
