@@ -57,7 +57,7 @@ import msgspec
 import numpy as np
 
 from hrt.capabilities import RobotKind
-from hrt.errors import UserInputError, read_user_text
+from hrt.errors import UserInputError, as_toml, read_user_text
 from hrt.humans import HumanSafetyRule, HumanSpec
 from hrt.keys import check_chunk
 from hrt.kinematics import KindSpec
@@ -309,6 +309,11 @@ def _load_part(ref: str | dict[str, Any], folder: str, kind: type, base: Path | 
 
 def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
     raw = _read_toml(text, where)
+    team_table = raw.get("team")
+    if isinstance(team_table, dict):  # msgspec names a bad count only as $.team[...]: name its kind here
+        for name, count in team_table.items():
+            if not isinstance(count, int) or isinstance(count, bool):
+                raise UserInputError(f"{where}: team.{name}: a number of robots is a whole number, got {as_toml(count)}")
     data = _convert(raw, ScenarioFile, where)
     map_name, map_file = _load_part(data.map, "maps", MapFile, base, where)
     robots_name, robots = _load_part(data.robots, "robots", RobotsFile, base, where)

@@ -90,6 +90,10 @@ def test_unknown_map_and_unknown_fields_are_named():
         parse_scenario('name = "x"\n[team]\ncarrier = 0\n', "x.toml")
     with pytest.raises(UserInputError, match="must be >= 0"):
         parse_scenario('name = "x"\n[team]\ncarrier = -1\n', "x.toml")
+    for bad, shown in (('"three"', '"three"'), ("2.5", "2.5"), ("true", "true")):
+        with pytest.raises(UserInputError, match=f"x.toml: team.observer: a number of robots is a whole number, "
+                                                 f"got {shown}"):
+            parse_scenario(f'name = "x"\n[team]\ncarrier = 1\nobserver = {bad}\n', "x.toml")
 
 
 def test_the_default_scenario_supplies_victims_meets_obstacles_and_rescues():
