@@ -126,6 +126,16 @@ def test_a_failed_assertion_exits_1_with_the_assertion_and_its_times(tmp_path, c
     assert (tmp_path / "out" / "log.jsonl").read_text().count('"event":"arbiter"') >= 2
 
 
+def test_why_about_an_id_the_scenario_does_not_have_is_one_line_before_the_run(capsys, monkeypatch):
+    import hrt.runner
+
+    monkeypatch.setattr(hrt.runner, "Trial", lambda *a, **k: (_ for _ in ()).throw(AssertionError("it ran")))
+    assert main(["run-mission", str(MISSIONS / "medic.toml"), "--why", "c000", "--why", "zzz"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("--why zzz: no robot or person of scenario medic has that id "
+                        "(c000, c001, c002, s000, o000, o001, o002, medic1)") and "\n" not in err
+
+
 def test_the_log_run_mission_writes_is_read_by_hrt_log(tmp_path, capsys):
     import json
 

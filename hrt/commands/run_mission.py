@@ -38,6 +38,11 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise UserInputError(f"--seed must be >= 0, got {args.seed}")
     scenario = load_scenario(args.scenario)  # a robot-only scenario runs with form_teams, and asserts nothing
+    known = [robot_id for robot_id, _ in scenario.roster()] + [h.id for h in scenario.humans]
+    for name in args.why:
+        if name not in known:
+            shown = ", ".join(known[:8]) + (f" and {len(known) - 8} more" if len(known) > 8 else "")
+            raise UserInputError(f"--why {name}: no robot or person of scenario {scenario.name} has that id ({shown})")
     with out_folder(args.out, ("log.jsonl", "result.json")):  # made and checked before the trial runs
         trial = Trial(scenario, args.seed)
         result = trial.run()
