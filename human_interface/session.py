@@ -116,6 +116,7 @@ class OperatorSession:
         self._link_was_up = True
         self._tag = uuid.uuid4().hex[:6]  # command ids unique across consoles
         self._timer: _Timer | None = None
+        self._told_end: MissionEnd | None = None  # the mission's end, once said
         self._subscriptions: list[Any] = []
         self.bus: Bus | None = None
         if bus is not None:
@@ -137,8 +138,10 @@ class OperatorSession:
         if isinstance(message, Ack):
             self.emit(self.tracker.on_ack(message))
         elif isinstance(message, MissionEnd):
-            self.emit(f"the mission has ended at {message.stamp_s:.1f} s: {message.reason} "
-                      f"({message.score.rescued} rescued); what the table shows is its last word")
+            if message != self._told_end:  # the world says it more than once (for nodes that join late): one line
+                self._told_end = message
+                self.emit(f"the mission has ended at {message.stamp_s:.1f} s: {message.reason} "
+                          f"({message.score.rescued} rescued); what the table shows is its last word")
         elif isinstance(message, MissionEvent) and message.event == "robot_left":
             self.emit(f"{message.robot_id} is gone from the mission (its node left): the table marks it")
         elif isinstance(message, RequestStatus) and message.request_id in self.asked:

@@ -61,9 +61,13 @@ def test_the_end_of_the_mission_and_a_robot_gone_are_said_and_shown():
     bus.publish(keys.LOG, MissionEvent(event="robot_joined", stamp_s=3.0, robot_id="c001"))  # it came back
     session.poll()
     assert "GONE" not in view.to_text(view.robot_table(session.snapshot), width=200)
-    bus.publish(keys.WORLD_END, MissionEnd(reason="time is up", stamp_s=300.0, score=Score(rescued=42, victims=100, victims_found=60, supplies=0, recharges=0)))
-    session.poll()
+    end = MissionEnd(reason="time is up", stamp_s=300.0,
+                     score=Score(rescued=42, victims=100, victims_found=60, supplies=0, recharges=0))
+    for _ in range(4):  # the world says it again for nodes that join late: the console once
+        bus.publish(keys.WORLD_END, end)
+        session.poll()
     assert lines[-1].startswith("the mission has ended at 300.0 s: time is up (42 rescued)")
+    assert sum(line.startswith("the mission has ended") for line in lines) == 1
 
 
 def test_losing_the_router_is_said_once_and_so_is_its_return():
