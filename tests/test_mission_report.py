@@ -43,3 +43,18 @@ def test_the_printed_report_cuts_no_cell_off_a_terminal(capsys, monkeypatch):
     for whole in ("observer", "recharges", "commands obeyed", "distance (m)", "energy (%)", "o000"):
         assert whole in printed, whole
     assert "…" not in printed
+
+
+def test_the_headless_progress_line_counts_only_the_robots_still_reporting(capsys):
+    from types import SimpleNamespace
+
+    from hrt.commands.mission import _Headless
+
+    def track(stamp_s):
+        return SimpleNamespace(last=SimpleNamespace(stamp_s=stamp_s))
+
+    # nine robots of a killed process last spoke at 20 s; eight others speak on
+    tracks = {f"c{k:03d}": track(20.0) for k in range(9)} | {f"c{k:03d}": track(59.5) for k in range(9, 17)}
+    watch = SimpleNamespace(tracks=tracks, score=SimpleNamespace(rescued=3))
+    _Headless(watch, scenario=None, real=None).update()
+    assert capsys.readouterr().err.strip() == "t =    60 s: 3 rescued, 8 robots reporting"

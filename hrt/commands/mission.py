@@ -336,6 +336,9 @@ def _people_verdicts(out, doc: dict) -> list[dict]:
     return people.get("verdicts", [])
 
 
+REPORTING_S = 5.0  # ten decision ticks: a robot's states come every tick
+
+
 class _Headless:
     def __init__(self, watch, scenario, real) -> None:
         self.watch, self.real = watch, real
@@ -349,7 +352,9 @@ class _Headless:
         if now >= self.next_s:
             self.next_s += 30.0
             score = self.watch.score
-            print(f"  t = {now:5.0f} s: {score.rescued if score else 0} rescued, {len(states)} robots reporting",
+            # reporting: heard within the last REPORTING_S of mission time (a robot that is gone has stopped)
+            reporting = sum(1 for s in states if now - s.stamp_s <= REPORTING_S)
+            print(f"  t = {now:5.0f} s: {score.rescued if score else 0} rescued, {reporting} robots reporting",
                   file=sys.stderr, flush=True)
 
     def close(self) -> None:
