@@ -443,6 +443,19 @@ def rescue_note(scenario: Scenario) -> str:
     return ""
 
 
+def lockstep_refusal(scenario: Scenario) -> str:
+    """Why ``--lockstep`` (robots' brains in their nodes, stepped by the world) cannot run ``scenario`` ("" when it
+    can): it steps the robots of a trial only, not a scripted mission's people, requests and faults, nor checks
+    its assertions; ``hrt run-mission FILE`` runs those in one lockstep trial, ``hrt mission`` live."""
+    parts = [name for name, present in (("people", scenario.humans), ("requests", scenario.requests),
+                                         ("faults", scenario.faults), ("assertions", scenario.assertions),
+                                         ("the needs arbiter", scenario.arbiter)) if present]
+    if not parts:
+        return ""
+    return (f"--lockstep steps a scenario's robots only, and {scenario.name} has {', '.join(parts)}: run it with "
+            f"hrt run-mission FILE (one lockstep trial, its assertions checked) or live without --lockstep")
+
+
 def check_script(scenario: Scenario, where: str) -> None:
     """People, zones, walks, requests, faults and assertions name what exists and ask what the team can do."""
     world = scenario.world

@@ -200,6 +200,8 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
     (["--speed", "0"], "--speed must be a finite number > 0"),
     (["--duration", "-5"], "--duration must be a finite number > 0"),
     (["--robots-per-process", "0"], "--robots-per-process: expected a whole number >= 1, got '0'"),
+    (["--lockstep", "--scenario", "examples/missions/medic.toml"],
+     "--lockstep steps a scenario's robots only, and medic has people, assertions: run it with hrt run-mission FILE"),
 ])
 def test_bad_input_is_one_line_and_exit_2_with_nothing_left_running(tmp_path, args, message):
     mission = f"bad{os.getpid()}"
@@ -240,7 +242,7 @@ GARBAGE = {
 LISTENED = {"operator": ["robot/c000/cmd", "robot/carrier/cmd", "robot/all/cmd"],
             "robot": ["team/all/victims/x", "team/all/bid", "team/all/release", "robot/c000/state", "robot/c000/ack"],
             "world": ["team/all/awards", "team/conflicts", "team/assignment", "world/end", "world/start"]}
-QUERIED = ["world/sense", "world/rule", "world/constants", "world/start", "team/assignment"]
+QUERIED = ["world/sense", "world/rule/c000", "world/constants", "world/start", "team/assignment"]
 
 
 def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_crashes(tmp_path):
@@ -273,7 +275,7 @@ def test_malformed_payloads_on_every_key_are_dropped_and_counted_and_nothing_cra
     world_log = (tmp_path / "logs" / "world.err").read_text()
     for key in ("robot/c000/cmd", "robot/all/cmd", "team/all/awards", "team/conflicts", "world/end"):
         assert f"hrt/{mission}/{key}: dropped a message" in robot_log, key
-    for key in ("team/all/bid", "robot/c000/state", "world/sense", "world/rule"):
+    for key in ("team/all/bid", "robot/c000/state", "world/sense", "world/rule/c000"):
         assert f"hrt/{mission}/{key}: " in world_log, key
     summary = [line for line in robot_log.splitlines() if f"c000: dropped on hrt/{mission}/team/all/awards:" in line]
     assert len(summary) == 1

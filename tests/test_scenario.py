@@ -46,6 +46,17 @@ def test_a_shelter_or_charger_outside_the_area_and_a_typos_worth_of_victims_are_
     assert parse_scenario(base + "[map.world]\nvictims = 1000000\n", "x.toml").world.victims == 1_000_000
 
 
+def test_lockstep_is_refused_a_scripted_mission_it_would_not_run_whole():
+    from hrt.scenario import lockstep_refusal
+
+    assert lockstep_refusal(load_scenario("default")) == "" and lockstep_refusal(load_scenario("6O")) == ""
+    medic = load_scenario("examples/missions/medic.toml")
+    assert lockstep_refusal(medic).startswith("--lockstep steps a scenario's robots only, and medic has people")
+    checked = parse_scenario('name = "x"\n[team]\ncarrier = 2\n[[assertions]]\nkind = "rescued_at_least"\n'
+                             'count = 1\n', "x.toml")
+    assert "x has assertions" in lockstep_refusal(checked)
+
+
 def test_berths_closer_than_the_safety_distance_are_refused_by_name():
     base = 'name = "x"\n[team]\ncarrier = 2\n[map]\nbase = "paper"\n'
     with pytest.raises(UserInputError, match=r"shelter's berths are 2 m apart, closer than the safety distance \(2.5 m\)"):

@@ -116,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.mission_log import commands_obeyed, read_log
     from hrt.mission_report import MissionWatch, report, write_map
     from hrt.output import tell
-    from hrt.scenario import cut_off_note, load_scenario, rescue_note
+    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal, rescue_note
     from hrt.world_port import constants_of
     from vehicles.uav.command import DEFAULT_ALT_M, DEFAULT_LAT_DEG, DEFAULT_LON_DEG
     from vehicles.uav.geo import GeoPoint, LocalFrame
@@ -124,6 +124,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise UserInputError(f"--seed must be >= 0, got {args.seed}")
     scenario = load_scenario(args.scenario)
+    if args.lockstep and lockstep_refusal(scenario):
+        raise UserInputError(lockstep_refusal(scenario))
     tell(rescue_note(scenario))
     if args.duration is not None:
         scenario = scenario.with_duration(args.duration)

@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.mission_log import MissionLog, read_log
     from hrt.output import tell
-    from hrt.scenario import cut_off_note, load_scenario
+    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal
     from hrt.world_service import WorldService
 
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
@@ -104,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
     if args.lockstep:
         if args.resume is not None:
             raise UserInputError("--resume does not go with --lockstep (a lockstep run repeats from its seed)")
+        if lockstep_refusal(scenario):
+            raise UserInputError(lockstep_refusal(scenario))
         return _run_lockstep(args, scenario, expect)
     stop = StopFlag().install()
     clock = MissionClock()
