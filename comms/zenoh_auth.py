@@ -12,7 +12,9 @@ Zenoh does the enforcing (STACK.md measured both on the embedded Python router):
   another, anything): a robot's login cannot command; neither a robot's nor an operator's can order tasks,
   script faults, form teams or speak for the world (end the mission, say the score). A robot login bound to
   robots (:func:`bind_robot_logins`, one per robot process of ``hrt mission``) may put only those robots' own
-  keys (:func:`bound_robot_put_keys`). A denied put is dropped by the router: no node ever sees it.
+  keys (:func:`bound_robot_put_keys`), and ask only :data:`ROBOT_QUERY_KEYS` and those robots' own rules
+  (``world/rule/<id>``, :func:`bound_robot_query_keys`). A denied put or query is dropped by the router: no
+  node ever sees it (the asker's query ends with no reply).
 
 The mission's credentials live in one JSON file, mode 0600 (:func:`create_credentials`, :func:`load_credentials`,
 :func:`add_operator`), beside the router's dictionary file (also 0600)::
@@ -77,6 +79,8 @@ WORLD_PUT_KEYS: tuple[str, ...] = (
 )
 _EVERYONE_MESSAGES = ("declare_subscriber", "declare_queryable", "query", "reply", "liveliness_token",
                       "declare_liveliness_subscriber", "liveliness_query")
+# what a robot asks (queries, relative to hrt/<mission>/) besides the rules of its own robots (world/rule/<id>)
+ROBOT_QUERY_KEYS: tuple[str, ...] = ("world/constants", "world/sense", "world/start", "team/assignment")
 
 
 @dataclass(frozen=True)
@@ -260,6 +264,12 @@ def bound_robot_put_keys(robot_ids: Iterable[str]) -> list[str]:
     return own + [key for key in ROBOT_PUT_KEYS if not key.startswith(("robot/", "team/*/victims/"))]
 
 
+def bound_robot_query_keys(robot_ids: Iterable[str]) -> list[str]:
+    """What a login bound to ``robot_ids`` may ask: :data:`ROBOT_QUERY_KEYS` and the rules of its own robots
+    (``world/rule/<id>``): a robot process cannot score a pick-up or a drop-off for another robot."""
+    return list(ROBOT_QUERY_KEYS) + [f"world/rule/{robot_id}" for robot_id in robot_ids]
+
+
 def access_control(credentials: MissionCredentials) -> dict[str, Any]:
     """The router's ``access_control`` section (see the module docstring for what it allows)."""
     def unbound(role: str) -> list[str]:
@@ -279,6 +289,11 @@ def access_control(credentials: MissionCredentials) -> dict[str, Any]:
          "key_exprs": ["hrt/**"]},
         {"id": "declare and query", "permission": "allow", "flows": ["ingress", "egress"],
          "messages": list(_EVERYONE_MESSAGES), "key_exprs": ["hrt/**"]},
+        # a bound robot login: everything of the rule above but the queries it asks (its own rule below)
+        {"id": "declare and answer", "permission": "allow", "flows": ["ingress", "egress"],
+         "messages": [m for m in _EVERYONE_MESSAGES if m != "query"], "key_exprs": ["hrt/**"]},
+        {"id": "be asked", "permission": "allow", "flows": ["egress"], "messages": ["query"],
+         "key_exprs": ["hrt/**"]},
     ]
     policies = []
     for subject in subjects:
@@ -292,8 +307,10 @@ def access_control(credentials: MissionCredentials) -> dict[str, Any]:
             subjects.append({"id": f"login-{name}", "usernames": [name]})
             rules.append({"id": f"{name} puts", "permission": "allow", "flows": ["ingress"],
                           "messages": ["put", "delete"], "key_exprs": _prefixed(bound_robot_put_keys(robots))})
+            rules.append({"id": f"{name} asks", "permission": "allow", "flows": ["ingress"],
+                          "messages": ["query"], "key_exprs": _prefixed(bound_robot_query_keys(robots))})
             policies.append({"id": f"login-{name}", "subjects": [f"login-{name}"],
-                             "rules": [f"{name} puts", "receive", "declare and query"]})
+                             "rules": [f"{name} puts", f"{name} asks", "receive", "declare and answer", "be asked"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
 
 

@@ -26,7 +26,7 @@ key                             what                                        who 
 ``human/<id>/reply``            refused / assigned / served                 the arbiter, the robots
 ``world/constants``             mission constants (query)                   world service
 ``world/sense``                 what a robot's sensors see (query)          world service
-``world/rule``                  pick up, supply, drop off, ... (query)      world service
+``world/rule/<id>``             a robot's pick up, drop off, ... (query)    world service
 ``world/score``                 rescued so far, per robot                   world service
 ``world/start``                 epoch and speed of mission time (and query) world service
 ``world/end``                   the mission is over, final score            world service
@@ -139,11 +139,17 @@ ALL_HUMAN_REPLIES = "human/*/reply"
 
 WORLD_CONSTANTS = "world/constants"
 WORLD_SENSE = "world/sense"
-WORLD_RULE = "world/rule"
+ALL_WORLD_RULES = "world/rule/*"
 WORLD_SCORE = "world/score"
 WORLD_START = "world/start"
 WORLD_END = "world/end"
 CLOCK_TICK = "world/clock/tick"
+
+
+def world_rule(robot_id: str) -> str:
+    """Where a robot asks a rule of the world: its own key, so that the router can let a robot's login ask
+    rules only for its own robots (comms.zenoh_auth)."""
+    return f"world/rule/{check_chunk(robot_id)}"
 
 
 def clock_done(node_id: str) -> str:

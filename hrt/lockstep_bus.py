@@ -213,15 +213,18 @@ def serve_rules(bus: Bus, world: WorldPort, assignment: TeamAssignment) -> list:
     to the runner's world, in the order the nodes ask, which is the runner's order)."""
     from hrt.bus import typed
     from hrt.messages import ConstantsRequest, RuleReply, RuleRequest
-    from hrt.world_port import apply_rule
+    from hrt.world_port import apply_rule, rule_key_refusal
 
     def rule(key: str, r: RuleRequest) -> RuleReply:
+        wrong_key = rule_key_refusal(key, r)
+        if wrong_key:
+            return RuleReply(False, wrong_key)
         result = apply_rule(world, r)
         return RuleReply(result.ok, result.reason, result.count)
 
     return [bus.serve(keys.WORLD_CONSTANTS, typed(ConstantsRequest, lambda key, r: world.constants)),
             bus.serve(keys.ASSIGNMENT, typed(ConstantsRequest, lambda key, r: assignment)),
-            bus.serve(keys.WORLD_RULE, typed(RuleRequest, rule))]
+            bus.serve(keys.ALL_WORLD_RULES, typed(RuleRequest, rule))]
 
 
 def remote_brains(bus: Bus, timeout_s: float = 10.0):

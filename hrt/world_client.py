@@ -1,6 +1,6 @@
 """The World port over a bus: a robot node's client of the world service (``hrt world``).
 
-Every call is one request on ``world/sense`` or ``world/rule`` (Zenoh queryables in a live mission); the
+Every call is one request on ``world/sense`` or ``world/rule/<id>`` (Zenoh queryables in a live mission); the
 mission constants are asked once, on ``world/constants``. When the service does not answer within
 ``timeout_s`` a rule comes back refused with the reason ``world service not answering`` and a sensing comes back
 None, and :attr:`BusWorld.reachable` turns False until an answer comes again: the node then keeps its robot
@@ -58,7 +58,7 @@ class BusWorld:
                          deliver_urgent=True)
 
     def _rule(self, robot_id: str, rule: str, xy: np.ndarray, **fields) -> RuleResult:
-        reply = self._ask(keys.WORLD_RULE, RuleRequest(robot_id=robot_id, rule=rule, x_m=float(xy[0]),
+        reply = self._ask(keys.world_rule(robot_id), RuleRequest(robot_id=robot_id, rule=rule, x_m=float(xy[0]),
                                                        y_m=float(xy[1]), **fields), RuleReply)
         if reply is None:
             return RuleResult(False, NOT_ANSWERING)

@@ -41,6 +41,15 @@ class WorldPort(Protocol):
     def may_recharge(self, robot_id: str, xy: np.ndarray) -> RuleResult: ...
 
 
+def rule_key_refusal(key: str, request: RuleRequest) -> str:
+    """Why a rule request on ``key`` is not its robot's ("" when it is): a robot asks on ``world/rule/<its id>``,
+    the key the router lets only that robot's login ask on (comms.zenoh_auth)."""
+    asked_for = key.rsplit("/", 1)[-1]
+    if asked_for != request.robot_id:
+        return f"a rule for {request.robot_id!r} asked on the key of {asked_for!r} (world/rule/<its own id>)"
+    return ""
+
+
 def apply_rule(world: WorldPort, r: RuleRequest) -> RuleResult:
     """A robot's request on ``world/rule`` applied to ``world``: the one reading of a rule request, for every
     server of that key (the world service, the lockstep bus). Pick up and supply name one victim id of the

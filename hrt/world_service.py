@@ -5,7 +5,7 @@ trial of the scenario and seed (same victims), and answers on the bus:
 
 * ``world/constants`` -- the mission constants a robot is told once (:class:`hrt.messages.MissionConstants`);
 * ``world/sense`` -- what a robot's sensors see from where it is (:class:`hrt.messages.Sighting`);
-* ``world/rule`` -- pick up, supply, drop off, restock, recharge, each answered with the rule's result;
+* ``world/rule/<id>`` -- pick up, supply, drop off, restock, recharge, each answered with the rule's result;
 * ``team/assignment`` and ``world/start`` -- the teams, and when mission time began (also published).
 
 When the scenario has people, requests or faults (:attr:`hrt.scenario.Scenario.uses_arbiter`) it also hosts the
@@ -56,7 +56,7 @@ from hrt.mission_log import MissionLog, ack_event
 from hrt.negotiation import CollisionMonitor, TaskMarket
 from hrt.scenario import Scenario
 from hrt.world import RuleResult, VictimStatus, World
-from hrt.world_port import apply_rule, constants_of, sighting_of
+from hrt.world_port import apply_rule, constants_of, rule_key_refusal, sighting_of
 
 
 _log = logging.getLogger("hrt.world")
@@ -112,7 +112,7 @@ class WorldService:
         self._subscriptions = [
             bus.serve(keys.WORLD_CONSTANTS, typed(ConstantsRequest, self._on_constants)),
             bus.serve(keys.WORLD_SENSE, typed(SenseRequest, self._on_sense)),
-            bus.serve(keys.WORLD_RULE, typed(RuleRequest, self._on_rule)),
+            bus.serve(keys.ALL_WORLD_RULES, typed(RuleRequest, self._on_rule)),
             bus.serve(keys.ASSIGNMENT, typed(ConstantsRequest, lambda key, request: self.assignment)),
             bus.serve(keys.WORLD_START, typed(ConstantsRequest, lambda key, request: self.start)),
             bus.subscribe(keys.ALL_STATES, typed(RobotState, self._on_state)),
@@ -268,6 +268,10 @@ class WorldService:
     def _on_rule(self, key: str, r: RuleRequest) -> RuleReply:
         if self.ended is not None:
             return RuleReply(False, "the mission is over")  # the score is final: nothing counts after the end
+        wrong_key = rule_key_refusal(key, r)
+        if wrong_key:
+            self.count_dropped(key, wrong_key)
+            return RuleReply(False, wrong_key)
         if r.robot_id not in self.robot_ids:
             return RuleReply(False, f"unknown robot {r.robot_id!r}")
         if not (math.isfinite(r.x_m) and math.isfinite(r.y_m)):

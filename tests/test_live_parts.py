@@ -199,12 +199,17 @@ def test_a_rule_asked_for_a_robot_far_from_where_its_own_states_put_it_is_refuse
     state = live.service.states[robot]
     assert distance[robot] > 30.0  # where a forged drop-off would be asked from: 30 m is 2 s at a drone's 15 m/s
     spoof = RuleRequest(robot_id=robot, rule="drop_off", x_m=shelter.x_m, y_m=shelter.y_m, victims=(1, 2, 3))
-    reply = live.bus.request(keys.WORLD_RULE, spoof, 1.0)
+    reply = live.bus.request(keys.world_rule(robot), spoof, 1.0)
     assert not reply.ok and f"{distance[robot]:.0f} m from where {robot}'s last state put it" in reply.reason
-    assert any(key == keys.WORLD_RULE for key, _why in live.service.dropped)  # counted, for the log
+    assert any(key == keys.world_rule(robot) for key, _why in live.service.dropped)  # counted, for the log
     # where the robot is, the rule is the world's to judge as always (here: not at the shelter to restock)
     honest = RuleRequest(robot_id=robot, rule="restock", x_m=state.x_m, y_m=state.y_m)
-    assert "last state" not in live.bus.request(keys.WORLD_RULE, honest, 1.0).reason
+    assert "last state" not in live.bus.request(keys.world_rule(robot), honest, 1.0).reason
+    # and a robot's rule asks on its own key: on another robot's it is refused and counted
+    other = next(rid for rid in live.service.states if rid != robot)
+    elsewhere = live.bus.request(keys.world_rule(other), honest, 1.0)
+    assert not elsewhere.ok and f"asked on the key of {other!r}" in elsewhere.reason
+    assert any(key == keys.world_rule(other) for key, _why in live.service.dropped)
     live.run(20.0)
     live.service.end("test")
     live.bus.pump()

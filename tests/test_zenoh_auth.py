@@ -249,6 +249,36 @@ def test_a_robot_processs_own_login_speaks_only_for_its_own_robots(router):
     assert {f"hrt/m/{k}" for k in others} <= refused
 
 
+def test_a_robot_processs_own_login_asks_rules_only_for_its_own_robots_and_still_what_every_robot_asks(router):
+    endpoint, credentials, log = router
+    asked: list[str] = []
+
+    def answer(query):
+        asked.append(str(query.key_expr))
+        query.reply(query.key_expr, b"answer")
+
+    with session_as(endpoint, credentials, "world") as world, \
+            session_as(endpoint, credentials, "robot-c7") as group, session_as(endpoint, credentials, "c1") as shared:
+        queryables = [world.declare_queryable(f"hrt/m/{key}", answer)
+                      for key in ("world/rule/*", "world/constants", "world/sense", "world/start", "team/assignment")]
+
+        def replies(session, key):
+            return [r.ok.payload.to_bytes() for r in session.get(f"hrt/m/{key}", timeout=2.0) if r.ok]
+
+        eventually(lambda: replies(group, "world/rule/c7") == [b"answer"])
+        for key in ("world/rule/c8", "world/constants", "world/sense", "world/start", "team/assignment"):
+            assert replies(group, key) == [b"answer"], key
+        asked.clear()
+        for key in ("world/rule/c9", "world/rule/c1", "world/rule/*", "world/rule/**"):
+            assert replies(group, key) == [], key  # refused by the router: the world never hears it
+        assert asked == []
+        assert replies(shared, "world/rule/c9") == [b"answer"]  # the shared robot login may still ask for any
+        for queryable in queryables:
+            queryable.undeclare()
+    eventually(lambda: any(user == "robot-c7" and message == "query" and key == "hrt/m/world/rule/c9"
+                           for (user, message, key) in count_denials(log)))
+
+
 def test_robot_logins_are_bound_again_for_the_groups_of_each_run(tmp_path):
     path = tmp_path / "credentials.json"
     create_credentials(path, "m", operators=("alice",))
