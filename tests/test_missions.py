@@ -78,6 +78,18 @@ def test_a_carrier_that_dies_mid_task_is_replaced_and_the_victim_still_rescued(t
     assert {m.robot_id for m in trial.assignment.members} == {"c000", "c001"}  # the utility team, formed again
 
 
+def test_an_escort_is_served_only_after_its_duration_with_the_person_and_its_robot_stays_meanwhile(trials):
+    trial = trials["operator-and-faults"]
+    [asked] = [r for r in trial.scenario.requests if r.kind == "escort"]
+    [times] = [t for t in trial.session.request_times if t.kind == "escort"]
+    assert asked.duration_s > 0 and times.served_s is not None
+    assert times.served_s - times.made_s >= asked.duration_s  # not on joining: the person wanted it that long
+    [lead] = times.robots[:1]
+    errands = [e for e in trial.session.log if e.robot_id == lead and e.event in ("pick_up", "drop_off")
+               and times.made_s <= e.stamp_s < times.served_s]
+    assert errands == []  # it stayed with the person (it had a victim on board and did not take it home first)
+
+
 def test_a_person_in_danger_is_escorted_before_anything_else(trials):
     s = trials["hazard-escort"].session
     danger = next(e for e in s.log if e.event == "danger")

@@ -10,9 +10,9 @@ kind       the lead                                                             
 supplies   goes to the person (wherever they walk) and hands over ``units``      handed over
 carry      goes to the victim, picks it up, takes it to its shelter berth        delivered
 scout      sweeps the zone in lanes one sensing diameter apart                   the sweep is done
-escort     keeps ``ESCORT_M`` from the person, never stepping into a hazard      it joins them; it stays
-           (nor crossing one), for ``duration_s`` after joining (0: until       ``duration_s`` (or until
-           the arbiter withdraws the order, as for a person in danger)          withdrawn)
+escort     keeps ``ESCORT_M`` from the person, never stepping into a hazard      ``duration_s`` after it
+           (nor crossing one), for ``duration_s`` after joining (0: until       joined them (0: never;
+           the arbiter withdraws the order, as for a person in danger)          it is withdrawn)
 =========  ====================================================================  ==========================
 
 A ``support`` member goes to the site and stands by, ``ESCORT_M`` from the person, until the order is
@@ -182,12 +182,10 @@ class ServeTask(BrainBehaviour):
         person = brain.person_xy(order.human_id)
         if person is not None and self.joined_s is None and float(np.hypot(*(person - brain.body.xy))) <= ESCORT_M + 0.5:
             self.joined_s = now
-            if order.duration_s > 0:
-                brain.report_task("served")
         if self.joined_s is not None and order.duration_s > 0 and now - self.joined_s >= order.duration_s:
-            brain.task = None
-            self.order = None
-            brain.hold(self)
+            # served once it has stayed the whole time: saying so on joining ended the request there, and the
+            # arbiter withdrew the escort while the person still wanted it
+            self._done("served")
             return
         target = self._out_of_hazards(self._near_person(order, ESCORT_M))
         if self._crosses_hazard(brain.body.xy, target):
