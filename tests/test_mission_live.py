@@ -108,6 +108,38 @@ def test_a_robot_killed_mid_mission_is_seen_gone_and_nothing_counts_twice(tmp_pa
     assert results["rescued"] > 0
 
 
+def test_the_world_killed_under_hrt_mission_is_resumed_by_the_command_it_prints_and_the_mission_ends_whole(tmp_path):
+    import shlex
+
+    mission = f"lostw{os.getpid()}"
+    with launched(mission_argv(mission, free_port(), tmp_path, 120.0, speed=8.0), tmp_path / "mission.out",
+                  mission) as launcher:
+        log_path = tmp_path / "mission.log"
+        wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 2, "pick-ups")
+        world = subprocess.run(["pgrep", "-f", "--", f"hrt.cli world --mission {mission} "], capture_output=True,
+                               text=True).stdout.split()
+        assert len(world) == 1
+        os.kill(int(world[0]), signal.SIGKILL)
+        said = tmp_path / "mission.out"
+        wait_for(lambda: "resume it from its log: " in said.read_text(), "the resume hint")
+        line = [ln for ln in said.read_text().splitlines() if "resume it from its log: " in ln][0]
+        command = line.split("resume it from its log: ", 1)[1].split(" (the mission ends", 1)[0]
+        assert "--resume" in command and "--log" not in command
+        resumed = start(shlex.split(command), tmp_path / "resumed.out")
+        try:
+            assert launcher.wait(timeout=120) == 0, said.read_text()[-2000:]
+            assert resumed.wait(timeout=60) == 0
+        finally:
+            if resumed.poll() is None:
+                resumed.kill()
+    log = read_log(log_path)
+    assert "resumed" in [e.event for e in log.events]
+    results = read_json(tmp_path / "results.json")
+    assert results["end"] == "duration reached" and results["nodes_lost"] == ["world"]
+    check_log_against_score(log.events, results["rescued"])
+    assert processes_of(mission) == []
+
+
 def test_robots_grouped_in_processes_are_each_themselves_and_a_killed_group_loses_each_of_its_robots(tmp_path):
     mission = f"group{os.getpid()}"
     argv = mission_argv(mission, free_port(), tmp_path, 160.0) + ["--robots-per-process", "3"]

@@ -194,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
     interrupted = False
     failed = None  # a node that failed before the mission started: the launch fails
     lost: list[str] = []  # nodes that died during the mission: it goes on without them
+    world_name = ""  # the world service's child: when it is lost, the mission waits for a resumed one
     launcher.start()
     try:
         bus = ZenohBus(launcher.session, args.mission, codec(), "launcher", real)
@@ -263,8 +264,13 @@ def run(args: argparse.Namespace) -> int:
                 print("hrt mission: the operator left the console: ending the mission (every robot holds)",
                       file=err, flush=True)
             live = _Headless(watch, scenario, real)
+        world = launcher.children[0] if launcher.children else None
+        world_name = world.name if world is not None else ""  # "world"
         try:
-            while watch.end is None and not launcher.world_done() and failed is None and not interrupted:
+            while watch.end is None and failed is None and not interrupted:
+                if launcher.world_done() and (world.name not in lost or
+                                              watch_time(watch) > scenario.simulation.duration_s + RESUME_GRACE_S):
+                    break  # its world ended the mission; or it died and was not resumed in time
                 bus.pump(timeout_s=pump_s)
                 between_pumps()
                 for child in launcher.failed_children():
@@ -274,8 +280,11 @@ def run(args: argparse.Namespace) -> int:
                         failed = child
                         break
                     lost.append(child.name)
-                    print(f"hrt mission: {child.name} ended with code {child.process.returncode} during the mission; "
-                          f"it goes on without it", file=err, flush=True)
+                    if child is world:
+                        print(_world_lost_hint(child, watch_time(watch)), file=err, flush=True)
+                    else:
+                        print(f"hrt mission: {child.name} ended with code {child.process.returncode} during the "
+                              f"mission; it goes on without it", file=err, flush=True)
                 if failed is not None:
                     break
                 live.update()
@@ -317,9 +326,13 @@ def run(args: argparse.Namespace) -> int:
     if failed_verdicts:
         print(f"{len(failed_verdicts)} of {len(verdicts)} assertion(s) failed (times good to "
               f"{doc['people']['tolerance_s']:g} s)")
+    unresumed = world_name in lost and watch.end is None  # its world died and no resumed one ended the mission
+    if unresumed:
+        print("hrt mission: the world service was lost and not resumed: the mission has no end and its assertions "
+              "were not checked", file=err, flush=True)
     if interrupted:
         return 130
-    return 1 if failed is not None or failed_verdicts else 0
+    return 1 if failed is not None or failed_verdicts or unresumed else 0
 
 
 def _people_verdicts(out, doc: dict) -> list[dict]:
@@ -500,6 +513,22 @@ def _credentials(args):
                                  f"'{args.operator}'))\"")
         return credentials
     return create_credentials(path, args.mission, operators=(args.operator,), robots=("robot",), world=("world",))
+
+
+RESUME_GRACE_S = 10.0  # mission seconds past the end a lost world has to come back and end the mission
+
+
+def _world_lost_hint(world, now_s: float) -> str:
+    """What to do when the mission's world service died: the command that resumes it from its log (its own
+    command line, --log read back with --resume), and what happens if nobody does."""
+    import shlex
+
+    argv = list(world.argv)
+    if "--log" in argv:
+        argv[argv.index("--log")] = "--resume"
+    return (f"hrt mission: the world service ended with code {world.process.returncode} at {now_s:.0f} s of the "
+            f"mission: every robot holds. To go on, resume it from its log: {shlex.join(argv)} "
+            f"(the mission ends {RESUME_GRACE_S:g} s past its duration if no world ends it; Ctrl-C ends it now)")
 
 
 def watch_time(watch) -> float:
