@@ -268,11 +268,6 @@ def run(args: argparse.Namespace) -> int:
         world_name = world.name if world is not None else ""  # "world"
         try:
             while watch.end is None and failed is None and not interrupted:
-                if launcher.world_done() and (world.name not in lost or
-                                              watch_time(watch) > scenario.simulation.duration_s + RESUME_GRACE_S):
-                    break  # its world ended the mission; or it died and was not resumed in time
-                bus.pump(timeout_s=pump_s)
-                between_pumps()
                 for child in launcher.failed_children():
                     if child.name in lost:
                         continue
@@ -287,6 +282,11 @@ def run(args: argparse.Namespace) -> int:
                               f"mission; it goes on without it", file=err, flush=True)
                 if failed is not None:
                     break
+                if launcher.world_done() and (world.name not in lost or
+                                              watch_time(watch) > scenario.simulation.duration_s + RESUME_GRACE_S):
+                    break  # its world ended the mission; or it died and was not resumed in time
+                bus.pump(timeout_s=pump_s)
+                between_pumps()
                 live.update()
             bus.pump(timeout_s=0.2)
         except KeyboardInterrupt:
@@ -427,8 +427,11 @@ class _Console:
         def until() -> str | None:
             if every_poll is not None:
                 every_poll()
-            if watch.end is not None or launcher.world_done():
+            if watch.end is not None or launcher.world_done() and launcher.children[0].process.returncode == 0:
                 return "the mission is over: the report follows"
+            if launcher.world_done() and any(e.event == "mission_start" for e in watch.events):
+                return ("the world service died: the console closes, every robot holds, and the mission waits for "
+                        "the world to be resumed (the command that does it follows)")
             for child in launcher.failed_children():
                 if not any(e.event == "mission_start" for e in watch.events):
                     failed.append(child)
