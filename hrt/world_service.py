@@ -49,8 +49,8 @@ from hrt.clock import Clock
 from hrt.crew import initial_teams
 from hrt.live_team import LiveTeam
 from hrt.messages import (
-    Ack, ConstantsRequest, MissionEnd, MissionEvent, MissionStart, RobotState, RuleReply, RuleRequest, Score,
-    SenseRequest, TeamAssignment,
+    Ack, ConstantsRequest, HumanRequest, MissionEnd, MissionEvent, MissionStart, RequestStatus, RobotState, RuleReply,
+    RuleRequest, Score, SenseRequest, TeamAssignment,
 )
 from hrt.mission_log import MissionLog, ack_event
 from hrt.negotiation import CollisionMonitor, TaskMarket
@@ -119,6 +119,9 @@ class WorldService:
             bus.subscribe(keys.ALL_ACKS, typed(Ack, self._on_ack)),
             bus.subscribe(keys.LOG, self._on_others_event, with_envelope=True),
         ]
+        if self.team is None:  # no people in this mission: a request for one still gets its answer
+            self._subscriptions.append(bus.subscribe(keys.ALL_HUMAN_REQUESTS,
+                                                     typed(HumanRequest, self._refuse_request)))
 
     def set_assignment(self, assignment: TeamAssignment) -> None:
         """The teams now (the arbiter may form new ones): each team has its market here."""
@@ -320,6 +323,17 @@ class WorldService:
         # into the file only: the ack itself is on the bus already (robot/<id>/ack), and a command to fifty robots
         # would otherwise put a hundred more messages on the router while the acks are on their way to the operator
         self.log_event(ack_event(ack, self.clock.now_s()), publish=False)
+
+    def _refuse_request(self, key: str, request: HumanRequest) -> None:
+        """A request for a person in a mission that has none: refused on the reply key of the id it was asked
+        on, so that whoever asked learns why instead of waiting (as the people's side does for a stranger)."""
+        asked = key.split("/")[1]
+        reason = f"this mission has no people (scenario {self.scenario.name} lists none in [[humans]])"
+        self._event("request_refused", robot_id=request.human_id,
+                    detail=f"{request.request_id} ({request.kind}): {reason}")
+        self.bus.publish(keys.human_reply(asked), RequestStatus(request_id=request.request_id,
+                                                                human_id=request.human_id, status="refused",
+                                                                reason=reason, stamp_s=self.clock.now_s()))
 
     def _on_others_event(self, key: str, envelope) -> None:
         """What other nodes say on the log (the launcher's count of refused commands, a robot's word) goes into

@@ -214,3 +214,19 @@ def test_a_rule_asked_for_a_robot_far_from_where_its_own_states_put_it_is_refuse
     live.service.end("test")
     live.bus.pump()
     check_log_against_score(events, live.service.world.rescued)  # the mission went on, every rescue its own
+
+
+def test_a_request_for_a_person_in_a_mission_without_people_is_refused_not_left_unanswered():
+    from hrt.messages import HumanRequest, RequestStatus
+
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(20.0), seed=0)
+    events = logged(live)
+    replies: list[tuple[str, RequestStatus]] = []
+    live.bus.subscribe(keys.ALL_HUMAN_REPLIES, lambda key, status: replies.append((key, status)))
+    live.bus.publish(keys.human_request("nobody"), HumanRequest(request_id="t1", human_id="nobody", kind="carry"))
+    live.bus.pump()
+    live.bus.pump()
+    [(key, status)] = replies
+    assert key == keys.human_reply("nobody") and status.request_id == "t1" and status.status == "refused"
+    assert status.reason == "this mission has no people (scenario 3C3O-C lists none in [[humans]])"
+    assert any(e.event == "request_refused" and "t1 (carry)" in e.detail for e in events)
