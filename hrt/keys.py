@@ -8,7 +8,7 @@ one chunk (no ``/``, ``*``, ``$``, ``#``, ``?`` and not empty), which :func:`che
 key                             what                                        who publishes
 ==============================  ==========================================  ===========================
 ``robot/<id>/state``            pose, velocity, energy, needs, mode, task   each robot, at a fixed rate
-``robot/<id>/tree``             behaviour tree snapshot                     each robot, on change
+``robot/<id>/tree``             behaviour tree snapshot                     each robot, on change, 10 s
 ``robot/<target>/cmd``          operator command (target: id, kind, all)    console or any tool
 ``robot/<id>/ack``              accepted / rejected / done                  each robot
 ``robot/<id>/step``             lockstep: one decision tick (query)         each robot answers

@@ -56,6 +56,7 @@ from hrt.team_session import LinkBus
 from hrt.world_port import WorldPort
 
 log = logging.getLogger("hrt.robot")
+TREE_REFRESH_S = 10.0  # mission seconds between tree snapshots of an unchanged branch (for consoles that join late)
 
 
 class Refusals(dict):
@@ -105,6 +106,7 @@ class RobotNode:
         self.world_alive = True
         self._holding_blind = False
         self._last_tip = ""
+        self._last_tree_s = -math.inf  # mission time of the last tree snapshot sent
         self.decisions = 0
         self.reports_out_of_range = 0
         self._team_subscriptions: list = []
@@ -353,8 +355,10 @@ class RobotNode:
     def _publish_tree_if_changed(self) -> None:
         tip = self.brain.tree.tip()
         name = tip.name if tip is not None else ""
-        if name != self._last_tip:
-            self._last_tip = name
+        now_s = self.clock.now_s()
+        # on a change of the running branch, and again every TREE_REFRESH_S: a console that joins later has one
+        if name != self._last_tip or now_s - self._last_tree_s >= TREE_REFRESH_S:
+            self._last_tip, self._last_tree_s = name, now_s
             self.bus.publish(keys.robot_tree(self.robot_id), self.tree_snapshot())
 
     def stop_safely(self) -> None:

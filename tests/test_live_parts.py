@@ -230,3 +230,18 @@ def test_a_request_for_a_person_in_a_mission_without_people_is_refused_not_left_
     assert key == keys.human_reply("nobody") and status.request_id == "t1" and status.status == "refused"
     assert status.reason == "this mission has no people (scenario 3C3O-C lists none in [[humans]])"
     assert any(e.event == "request_refused" and "t1 (carry)" in e.detail for e in events)
+
+
+def test_every_robot_sends_its_tree_again_within_ten_seconds_for_a_console_that_joins_late():
+    from hrt.robot_node import TREE_REFRESH_S
+
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    trees: dict[str, list[float]] = {}
+    live.bus.subscribe(keys.ALL_TREES, lambda key, tree: trees.setdefault(tree.robot_id, []).append(tree.stamp_s))
+    live.run(45.0)
+    assert set(trees) == set(live.nodes)
+    dt = live.scenario.simulation.decision_dt_s
+    for robot_id, stamps in trees.items():
+        gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+        assert stamps[0] <= dt and max(gaps) <= TREE_REFRESH_S + dt, (robot_id, stamps)
+        assert stamps[-1] >= 45.0 - TREE_REFRESH_S - dt
