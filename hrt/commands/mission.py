@@ -99,6 +99,7 @@ def robots_per_process(robot_count: int, asked: int | None) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    import math
     import sys
 
     import msgspec
@@ -266,6 +267,7 @@ def run(args: argparse.Namespace) -> int:
             live = _Headless(watch, scenario, real)
         world = launcher.children[0] if launcher.children else None
         world_name = world.name if world is not None else ""  # "world"
+        resume_by = [-math.inf]  # real time until which a lost world may be resumed
         try:
             while watch.end is None and failed is None and not interrupted:
                 for child in launcher.failed_children():
@@ -275,15 +277,17 @@ def run(args: argparse.Namespace) -> int:
                         failed = child
                         break
                     lost.append(child.name)
-                    if child is world:
+                    if child is world and not args.lockstep:  # (a lockstep mission's time stops with its world)
                         print(_world_lost_hint(child, watch_time(watch)), file=err, flush=True)
+                        # in real time, so that it ends even if every robot has gone quiet too
+                        resume_by[0] = real.now_s() + max(0.0, scenario.simulation.duration_s + RESUME_GRACE_S
+                                                          - watch_time(watch)) / args.speed
                     else:
                         print(f"hrt mission: {child.name} ended with code {child.process.returncode} during the "
                               f"mission; it goes on without it", file=err, flush=True)
                 if failed is not None:
                     break
-                if launcher.world_done() and (world.name not in lost or
-                                              watch_time(watch) > scenario.simulation.duration_s + RESUME_GRACE_S):
+                if launcher.world_done() and real.now_s() >= resume_by[0]:
                     break  # its world ended the mission; or it died and was not resumed in time
                 bus.pump(timeout_s=pump_s)
                 between_pumps()
@@ -326,7 +330,8 @@ def run(args: argparse.Namespace) -> int:
     if failed_verdicts:
         print(f"{len(failed_verdicts)} of {len(verdicts)} assertion(s) failed (times good to "
               f"{doc['people']['tolerance_s']:g} s)")
-    unresumed = world_name in lost and watch.end is None  # its world died and no resumed one ended the mission
+    # its world died and no resumed one ended the mission
+    unresumed = world_name in lost and watch.end is None and not args.lockstep
     if unresumed:
         print("hrt mission: the world service was lost and not resumed: the mission has no end and its assertions "
               "were not checked", file=err, flush=True)
