@@ -20,7 +20,7 @@ import msgspec
 
 from hrt.experiment import ExperimentResult
 from hrt.metrics import Summary, TrialResult, summarise
-from hrt.scenario import Scenario
+from hrt.scenario import Scenario, load_scenario, packaged_names
 
 METRICS = {"rescued": "rescued", "energy_per_rescued": "energy per rescued (% of a battery)"}
 
@@ -48,8 +48,6 @@ def published_summary(name: str, metric: str, scenario: Scenario | None = None) 
 def is_published(scenario: Scenario) -> bool:
     """Whether ``scenario`` is the packaged paper scenario of its name, in everything but its labels and its
     duration (a shorter run of the paper's scenario is still compared with the paper, with a note)."""
-    from hrt.scenario import load_scenario, packaged_names
-
     if scenario.name not in published()["scenarios"] or scenario.name not in packaged_names("scenarios"):
         return False
     paper = load_scenario(scenario.name)
