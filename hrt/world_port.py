@@ -51,7 +51,7 @@ def rule_key_refusal(key: str, request: RuleRequest) -> str:
 
 
 def apply_rule(world: WorldPort, r: RuleRequest) -> RuleResult:
-    """A robot's request on ``world/rule`` applied to ``world``: the one reading of a rule request, for every
+    """A robot's request on ``world/rule/<id>`` applied to ``world``: the one reading of a rule request, for every
     server of that key (the world service, the lockstep bus). Pick up and supply name one victim id of the
     mission; a drop-off ignores ids the mission does not have; a hand-over needs a world with people (one with a
     ``hand_over(robot_id, xy, human_id, units)`` method)."""
