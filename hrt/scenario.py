@@ -353,7 +353,11 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
     if scenario.team_size == 0:
         raise UserInputError(f"{where}: team: no robots")
     names = {robot_id for robot_id, _ in scenario.roster()} | {k.value for k in KIND_ORDER} | {"all"}
-    for k, command in enumerate(data.commands):
+    for k, (command, given) in enumerate(zip(data.commands, raw.get("commands", ()))):
+        for field_name, verb in (("x_m", "goto"), ("y_m", "goto"), ("place", "return")):
+            if field_name in given and command.verb != verb:  # given but never read: not what the file meant
+                raise UserInputError(f"{where}: commands[{k}] ({command.verb}): {field_name} goes with {verb}, "
+                                     f"not {command.verb}")
         if command.target not in names:
             raise UserInputError(f"{where}: commands[{k}]: unknown target {command.target!r} "
                                  f"(a robot id of this team such as {scenario.roster()[0][0]!r}, a kind, or 'all')")
