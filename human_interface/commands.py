@@ -75,7 +75,7 @@ HELP: dict[str, tuple[str, str]] = {
     "why": ("why ROBOT", "the needs arbiter's latest decision about the robot, and why"),
     "tree": ("tree ROBOT", "the robot's live behaviour tree (its last snapshot)"),
     "status": ("status ROBOT", "everything the robot last reported, and its last ack"),
-    "map": ("map", "a text map of the area: robots, known victims, shelter (S), charger (C)"),
+    "map": ("map", "a text map of the area: robots, people (@), known victims, shelter (S), charger (C)"),
     "log": ("log [N]", f"the last N mission events (default {DEFAULT_LOG_LINES})"),
     "help": ("help [COMMAND]", "this list, or one command's usage"),
     "wait": ("wait S", "wait S seconds, showing what arrives (for scripts)"),

@@ -28,6 +28,7 @@ from human_interface.snapshot import MissionSnapshot
 MAP_WIDTH, MAP_HEIGHT = 60, 20
 ROBOT_MARKS = string.digits[1:] + string.ascii_lowercase + string.ascii_uppercase
 SHELTER, CHARGER, VICTIM, VICTIM_NEEDS_SUPPLY, SEVERAL = "S", "C", "v", "+", "*"
+PERSON = "@"  # every person (the line under the map names them); not a robot's mark
 
 
 def to_text(renderable: RenderableType | str, width: int = 120) -> str:
@@ -169,14 +170,19 @@ def area_map(snapshot: MissionSnapshot, width: int = MAP_WIDTH, height: int = MA
         mark = ROBOT_MARKS[index] if index < len(ROBOT_MARKS) else SEVERAL
         put(state.x_m, state.y_m, mark, robot=True)
         legend.append(f"{mark} {robot_id}")
+    for person in snapshot.people.values():  # drawn like robots: over victims and places
+        put(person.x_m, person.y_m, PERSON, robot=True)
     title = (f"x {area.x_min_m:g}..{area.x_max_m:g} m (east), y {area.y_min_m:g}..{area.y_max_m:g} m (north); "
              f"{SHELTER} shelter, {CHARGER} charger, {VICTIM} victim, {VICTIM_NEEDS_SUPPLY} victim needing supplies, "
-             f"{SEVERAL} several (robots over the rest)")
+             f"{PERSON} person, {SEVERAL} several (robots and people over the rest)")
     lines = [title, "+" + "-" * width + "+"]
     lines += ["|" + "".join(row) + "|" for row in grid]
     lines.append("+" + "-" * width + "+")
     if legend:
         lines.append("robots: " + "  ".join(legend))
+    if snapshot.people:
+        lines.append("people (" + PERSON + "): " + ", ".join(
+            f"{p.human_id} ({p.specialty}, {p.activity})" for _, p in sorted(snapshot.people.items())))
     return "\n".join(lines)
 
 

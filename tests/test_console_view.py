@@ -86,6 +86,23 @@ def test_a_robot_on_a_victim_or_at_the_shelter_is_drawn_over_it():
     assert "S" not in "".join(rows) and "v" not in "".join(rows)
 
 
+def test_the_map_draws_people_over_victims_and_names_them_under_it():
+    from hrt.messages import HumanState
+
+    def person(human_id, x, y, specialty="medic", activity="walking"):
+        return HumanState(human_id=human_id, specialty=specialty, stamp_s=3.0, x_m=x, y_m=y, vx_m_s=0.0, vy_m_s=0.0,
+                          need="", activity=activity)
+
+    snap = snapshot_of(state("c1", x=0.0, y=80.0), person("medic1", 50.0, 40.0),
+                       person("searcher1", 99.0, 1.0, specialty="searcher", activity="idle"),
+                       VictimReport(robot_id="c1", victim_ids=(4,), xy_m=((50.0, 40.0),), needs_supply=(False,)))
+    lines = view.area_map(snap, width=20, height=8).splitlines()
+    rows = [line[1:-1] for line in lines if line.startswith("|")]
+    assert rows[4][10] == "@" and rows[7][19] == "@"  # the medic stands on the victim: she is what is drawn
+    assert "@ person" in lines[0]
+    assert lines[-1] == "people (@): medic1 (medic, walking), searcher1 (searcher, idle)"
+
+
 def test_the_map_without_constants_spans_what_was_seen_and_says_when_nothing_was():
     assert "not known yet" in view.area_map(MissionSnapshot())
     text = view.area_map(snapshot_of(state("c1", x=3.0, y=4.0), constants=None), width=10, height=4)
