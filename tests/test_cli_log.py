@@ -43,7 +43,7 @@ def test_a_log_is_summarised_with_its_robots_and_its_people_apart(tmp_path):
     assert summary["by_type"]["pick_up"] == 2 and summary["bad_lines"] == [9]
     assert (summary["first_s"], summary["last_s"]) == (0.0, 40.0)
     table = hrt_log(str(path))
-    assert table.returncode == 0 and "people: medic1" in table.stdout and "2 rescued" in table.stdout
+    assert table.returncode == 0 and "people its events name (who walked, asked or was in danger): medic1" in table.stdout and "2 rescued" in table.stdout
 
 
 def test_a_missing_or_empty_log_is_one_line_and_exit_2(tmp_path):

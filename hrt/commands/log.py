@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         robots.add_row(robot, str(summary.picked_up_by.get(robot, 0)), str(summary.rescued_by.get(robot, 0)))
     print_table(console, robots)
     if summary.people:
-        console.print("people: " + ", ".join(summary.people))
+        console.print("people its events name (who walked, asked or was in danger): " + ", ".join(summary.people))
     return 0
 
 
