@@ -2,7 +2,7 @@
 
 By default it is a Zenoh client of the mission launcher's router at ``tcp/127.0.0.1:7447``; ``--connect EP``
 (repeatable), ``--mode`` and ``--zenoh-config FILE`` point it elsewhere, ``--mission NAME`` picks the key space.
-When the mission's credentials file exists (``--credentials FILE``, default
+When the mission's credentials file exists, now or once the mission writes it (``--credentials FILE``, default
 :func:`comms.zenoh_auth.default_credentials_path`), it logs in as ``--operator NAME`` with that user's password;
 without one it connects without credentials (a mission that has none). If nothing answers at start, the console
 still runs: every order says that no mission is reachable and nothing is sent, and it keeps trying to connect.
@@ -65,13 +65,21 @@ def run(args: argparse.Namespace) -> int:
     if not args.connect and args.zenoh_config is None:
         args.connect = [DEFAULT_CONNECT]
     credentials_path = Path(args.credentials) if args.credentials else default_credentials_path(args.mission)
-    credentials = None
-    if args.credentials or credentials_path.exists():
+
+    def operators_credentials():
         credentials = load_credentials(credentials_path)
         if credentials.user(args.operator).role != "operator":
             raise UserInputError(f"user {args.operator!r} in {str(credentials_path)!r} is not an operator")
+        return credentials
+
+    # a console started before its mission finds the credentials hrt mission writes once it starts: looked for
+    # again at each try to connect
+    found = [operators_credentials() if args.credentials or credentials_path.exists() else None]
 
     def connect() -> ZenohBus:
+        if found[0] is None and credentials_path.exists():
+            found[0] = operators_credentials()
+        credentials = found[0]
         config = config_from_args(args)
         if credentials is not None:
             apply_settings(config, client_auth_settings(credentials, args.operator))
@@ -83,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         bus = connect()
     except UserInputError as exc:
         # a secured router refuses a session without credentials just as a missing one would: say which it may be
-        login = "" if credentials is not None else (
+        login = "" if found[0] is not None else (
             f"; and no credentials were found for mission {args.mission!r} at {str(credentials_path)!r}: a secured "
             "mission wants them (is the mission name right? or give --credentials FILE)")
         print(f"hrt console: {exc} (orders are not sent until it answers){login}", flush=True)

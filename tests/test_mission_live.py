@@ -140,6 +140,24 @@ def test_the_world_killed_under_hrt_mission_is_resumed_by_the_command_it_prints_
     assert processes_of(mission) == []
 
 
+def test_a_console_script_started_before_its_secured_mission_logs_in_once_the_mission_is_up(tmp_path):
+    mission = f"early{os.getpid()}"
+    port = free_port()
+    script = tmp_path / "script.txt"
+    script.write_text("wait 20\npause c000\nexpect c000 paused within 10\n")  # the wait lets the mission come up
+    console = start(hrt("console", "--mission", mission, "--connect", f"tcp/127.0.0.1:{port}", "--script",
+                        str(script)), tmp_path / "console.out")
+    try:
+        time.sleep(1.0)  # it starts first: no router, and no credentials file yet
+        with launched(mission_argv(mission, port, tmp_path, 90.0, speed=4.0), tmp_path / "mission.out", mission):
+            assert console.wait(timeout=120) == 0, (tmp_path / "console.out").read_text()
+    finally:
+        if console.poll() is None:
+            console.kill()
+    said = (tmp_path / "console.out").read_text()
+    assert "connected to" in said and "c000: pause c000: accepted" in said and "ok: expect c000 paused" in said
+
+
 def test_robots_grouped_in_processes_are_each_themselves_and_a_killed_group_loses_each_of_its_robots(tmp_path):
     mission = f"group{os.getpid()}"
     argv = mission_argv(mission, free_port(), tmp_path, 160.0) + ["--robots-per-process", "3"]
