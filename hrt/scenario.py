@@ -221,8 +221,9 @@ def check_simulation(sim: SimulationSpec, where: str) -> None:
 
 def check_world(world: WorldSpec, where: str) -> None:
     """What the field types cannot say: every rectangle has its minimum below its maximum, the shelter and the
-    charger are in the area, and every victim site (a building where victims lie) is in the rescue area: the victims are drawn around the sites and kept in the
-    rescue area, so those of a site outside it would all lie on its edge."""
+    charger are in the area, and every victim site (a building where victims lie) is in the rescue area: the
+    victims are drawn around the sites and kept in the rescue area, so those of a site outside it would all lie
+    on its edge."""
     for name in ("area", "rescue_area"):
         rect = getattr(world, name)
         for axis in ("x", "y"):
