@@ -432,17 +432,22 @@ def cut_off_note(scenario: Scenario) -> str:
             f"({shown}): they will not happen")
 
 
+def team_specs(scenario: Scenario) -> list[KindSpec]:
+    """The parameters of each kind the team has (every such kind has them: parse_scenario checks)."""
+    return [scenario.robots.kind(kind) for kind, count in scenario.team.items() if count > 0]
+
+
 def rescue_note(scenario: Scenario) -> str:
     """A line saying why the team can rescue no victim, or some of them never ("" when nothing stands in the
     way): a team with no robot that carries victims, or victims that need a resource first and no robot that
     brings one. Such a scenario is still run (it may be the point of a study), but 0 rescued should not come
     as a surprise."""
-    specs = [scenario.robots.kind(kind) for kind, count in scenario.team.items() if count > 0]
-    if not any(spec is not None and spec.capacity > 0 for spec in specs):
+    specs = team_specs(scenario)
+    if not any(spec.capacity > 0 for spec in specs):
         return (f"note: scenario {scenario.name}: no robot of its team carries victims (capacity 0): "
                 f"it cannot rescue any")
     share = scenario.world.needs_supply_fraction
-    if share > 0 and not any(spec is not None and spec.resources > 0 for spec in specs):
+    if share > 0 and not any(spec.resources > 0 for spec in specs):
         return (f"note: scenario {scenario.name}: {100 * share:g} % of its victims need a resource before they "
                 f"can be carried, and no robot of its team brings one (resources 0): those cannot be rescued")
     return ""
@@ -529,7 +534,7 @@ def check_script(scenario: Scenario, where: str) -> None:
 
 def request_refusal(scenario: Scenario, kind: str, victim: int | None, zone: str) -> str:
     """Why a request cannot be served by this scenario's team ("" when it can): what a live request is told too."""
-    robots = [scenario.robots.kind(k) for k, n in scenario.team.items() if n > 0]
+    robots = team_specs(scenario)
     if kind == "supplies" and not any(spec.resources > 0 for spec in robots):
         return "no robot of this team carries supplies (no supplier)"
     if kind == "carry":
