@@ -60,6 +60,11 @@ class MissionWatch:
     def on_score(self, key: str, score: Score) -> None:
         self.score = score
 
+    @property
+    def started(self) -> bool:
+        """The world has said the mission started (its ``mission_start`` event was heard)."""
+        return any(e.event == "mission_start" for e in self.events)
+
     def on_event(self, key: str, event: MissionEvent) -> None:
         self.events.append(event)
 

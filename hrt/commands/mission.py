@@ -195,7 +195,7 @@ def run(args: argparse.Namespace) -> int:
     interrupted = False
     failed = None  # a node that failed before the mission started: the launch fails
     lost: list[str] = []  # nodes that died during the mission: it goes on without them
-    world_name = ""  # the world service's child: when it is lost, the mission waits for a resumed one
+    world = None  # the world service's child: when it is lost, the mission waits for a resumed one
     launcher.start()
     try:
         bus = ZenohBus(launcher.session, args.mission, codec(), "launcher", real)
@@ -266,14 +266,13 @@ def run(args: argparse.Namespace) -> int:
                       file=err, flush=True)
             live = _Headless(watch, scenario, real)
         world = launcher.children[0] if launcher.children else None
-        world_name = world.name if world is not None else ""  # "world"
         resume_by = [-math.inf]  # real time until which a lost world may be resumed
         try:
             while watch.end is None and failed is None and not interrupted:
                 for child in launcher.failed_children():
                     if child.name in lost:
                         continue
-                    if not any(e.event == "mission_start" for e in watch.events):
+                    if not watch.started:
                         failed = child
                         break
                     lost.append(child.name)
@@ -331,7 +330,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{len(failed_verdicts)} of {len(verdicts)} assertion(s) failed (times good to "
               f"{doc['people']['tolerance_s']:g} s)")
     # its world died and no resumed one ended the mission
-    unresumed = world_name in lost and watch.end is None and not args.lockstep
+    unresumed = world is not None and world.name in lost and watch.end is None and not args.lockstep
     if unresumed:
         print("hrt mission: the world service was lost and not resumed: the mission has no end and its assertions "
               "were not checked", file=err, flush=True)
@@ -434,11 +433,11 @@ class _Console:
                 every_poll()
             if watch.end is not None or launcher.world_done() and launcher.children[0].process.returncode == 0:
                 return "the mission is over: the report follows"
-            if launcher.world_done() and any(e.event == "mission_start" for e in watch.events):
+            if launcher.world_done() and watch.started:
                 return ("the world service died: the console closes, every robot holds, and the mission waits for "
                         "the world to be resumed (the command that does it follows)")
             for child in launcher.failed_children():
-                if not any(e.event == "mission_start" for e in watch.events):
+                if not watch.started:
                     failed.append(child)
                     return f"{child.name} failed: {child.first_error_line()}"
             return None
