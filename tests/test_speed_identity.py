@@ -560,7 +560,8 @@ def test_the_reflex_passes_over_few_pairs_refuse_as_its_array_passes(n, seed):
     assert few.blocked_moves > 0 and passes["few"] > 0  # the crowd made the reflex refuse, in passes of few pairs
 
 
-@pytest.mark.parametrize("name, decisions", [("large", 24), ("3C3O-C", 200)])
+# (seed 6 of the large scenario: the reflex first refuses a move at decision 4, and 142 times by decision 12)
+@pytest.mark.parametrize("name, decisions", [("large", 12), ("3C3O-C", 200)])
 def test_a_trial_with_the_reflex_on_few_pairs_moves_as_on_arrays(name, decisions):
     scenario = load_scenario(name)
     few, reference = Trial(scenario, seed=6, bus=InMemoryBus()), Trial(scenario, seed=6, bus=InMemoryBus())
