@@ -50,7 +50,7 @@ from hrt.crew import initial_teams
 from hrt.live_team import LiveTeam
 from hrt.messages import (
     Ack, ConstantsRequest, HumanRequest, MissionEnd, MissionEvent, MissionStart, RequestStatus, RobotState, RuleReply,
-    RuleRequest, Score, SenseRequest, TeamAssignment,
+    RuleRequest, Score, SenseRequest, Sighting, TeamAssignment,
 )
 from hrt.mission_log import MissionLog, ack_event
 from hrt.negotiation import CollisionMonitor, TaskMarket
@@ -65,6 +65,7 @@ NEIGHBOURS_M = 10.0  # how far around a robot the world names the others (for it
 # A rule is asked where the robot's body is; it may have moved since its last state by at most this fast (the
 # drones' guidance cap, vehicles.uav.guidance; the ground robots are slower) for the state's age and a second more
 FASTEST_ROBOT_M_S = 15.0
+NOTHING_IN_SIGHT = Sighting(waiting_ids=(), waiting_xy_m=(), needs_supply=(), gone_ids=())
 
 
 def score_of(world: World, rescued_by: dict[str, int] | None = None) -> Score:
@@ -92,6 +93,8 @@ class WorldService:
         self.world = world_of(scenario, seed)
         self.constants = constants_of(scenario.world, len(self.world.status))
         self.robot_ids = [rid for rid, _ in scenario.roster()]
+        # how far each robot's sensors reach (its kind's): a sensing asked for farther is answered for this far
+        self.sensing_range_m = {rid: scenario.robots.kind(kind).sensing_range_m for rid, kind in scenario.roster()}
         sim = scenario.simulation
         self.markets: dict[str, TaskMarket] = {}
         self.dropped: dict[tuple[str, str], int] = {}  # bad messages dropped, per key and why
@@ -130,10 +133,12 @@ class WorldService:
             if team not in self.markets:
                 self.markets[team] = TaskMarket(self.bus, team, len(self.world.status))
 
-    def count_dropped(self, key: str, why: str) -> None:
+    def count_dropped(self, key: str, why: str, detail: str = "") -> None:
+        """One bad message more on ``key`` for the reason ``why``; the first of each is logged, with ``detail``
+        when given (``why`` is a reason of few values, so that messages forged by the thousand count, not grow)."""
         count = self.dropped[(key, why)] = self.dropped.get((key, why), 0) + 1
         if count == 1:
-            _log.warning("world: dropped a message on %s: %s", key, why)
+            _log.warning("world: dropped a message on %s: %s", key, detail or why)
 
     # -- the mission --------------------------------------------------------------------------------------
 
@@ -243,9 +248,29 @@ class WorldService:
         return self.constants
 
     def _on_sense(self, key: str, request: SenseRequest):
+        """What the robot's sensors see from where it is. Asked for no robot of the mission: dropped and counted,
+        no answer. Asked with a range beyond the robot's kind's: answered for the kind's range (counted). Asked
+        from farther than the robot could be from its last state: counted and answered with nothing in sight, so
+        that no login learns of victims (or of robots) where the robot it names is not, while an honest robot
+        whose state is late still gets an answer and goes on."""
         if not all(math.isfinite(v) for v in (request.x_m, request.y_m, request.range_m)) or request.range_m < 0:
             return None
-        [(waiting, gone)] = self.world.sense(np.array([[request.x_m, request.y_m]]), np.array([request.range_m]))
+        own_range_m = self.sensing_range_m.get(request.robot_id)
+        if own_range_m is None:
+            self.count_dropped(key, f"a sensing for {request.robot_id!r}, which is no robot of this mission")
+            return None
+        range_m = request.range_m
+        if range_m > own_range_m:
+            self.count_dropped(key, f"a sensing range beyond {request.robot_id}'s {own_range_m:g} m",
+                               f"a sensing range of {range_m:g} m for {request.robot_id}, whose sensors reach "
+                               f"{own_range_m:g} m: answered for {own_range_m:g} m")
+            range_m = own_range_m
+        misplaced = self._not_where_it_is(request.robot_id, request.x_m, request.y_m, "sensing")
+        if misplaced:
+            self.count_dropped(key, f"a sensing for {request.robot_id} far from its last state",
+                               misplaced + ": answered with nothing in sight")
+            return NOTHING_IN_SIGHT
+        [(waiting, gone)] = self.world.sense(np.array([[request.x_m, request.y_m]]), np.array([range_m]))
         xy, v, age = self._robots_near(request.robot_id, request.x_m, request.y_m)
         people_ids, people_xy = ((), ()) if self.team is None else self.team.people_near(
             request.robot_id, request.x_m, request.y_m)
@@ -273,7 +298,7 @@ class WorldService:
             return RuleReply(False, "the mission is over")  # the score is final: nothing counts after the end
         wrong_key = rule_key_refusal(key, r)
         if wrong_key:
-            self.count_dropped(key, wrong_key)
+            self.count_dropped(key, "a rule asked on another robot's key", wrong_key)
             return RuleReply(False, wrong_key)
         if r.robot_id not in self.robot_ids:
             return RuleReply(False, f"unknown robot {r.robot_id!r}")
@@ -281,27 +306,27 @@ class WorldService:
             return RuleReply(False, "position is not finite")
         if self.team is not None and r.robot_id in self.team.failed:
             return RuleReply(False, f"{r.robot_id} has failed")
-        misplaced = self._not_where_it_is(r)
+        misplaced = self._not_where_it_is(r.robot_id, r.x_m, r.y_m, r.rule)
         if misplaced:
-            self.count_dropped(key, misplaced)
+            self.count_dropped(key, f"{r.rule} for {r.robot_id} far from its last state", misplaced)
             return RuleReply(False, misplaced)
         result = apply_rule(self._rules, r)
         return RuleReply(result.ok, result.reason, result.count)
 
-    def _not_where_it_is(self, r: RuleRequest) -> str:
-        """Why a rule asked for ``r.robot_id`` at (x, y) cannot be where that robot is ("" when it can): farther
-        from its last state than it could have gone since. Its states come only from its own key, and under the
-        mission's access rules only from its own process's login, so another login asking a rule for it from
-        elsewhere is refused; one asking from where it stands is not (the request names no login)."""
-        state = self.states.get(r.robot_id)
+    def _not_where_it_is(self, robot_id: str, x_m: float, y_m: float, what: str) -> str:
+        """Why ``what`` (a rule, a sensing) asked for ``robot_id`` at (x, y) cannot be where that robot is ("" when
+        it can): farther from its last state than it could have gone since. Its states come only from its own
+        key, and under the mission's access rules only from its own process's login, so another login asking
+        for it from elsewhere is refused; one asking from where it stands is not (the request names no login)."""
+        state = self.states.get(robot_id)
         if state is None or not (math.isfinite(state.x_m) and math.isfinite(state.y_m)):
             return ""
         age_s = max(0.0, self.clock.now_s() - state.stamp_s)
         reach_m = self.scenario.world.reach_m + FASTEST_ROBOT_M_S * (age_s + 1.0)
-        d_m = math.hypot(r.x_m - state.x_m, r.y_m - state.y_m)
+        d_m = math.hypot(x_m - state.x_m, y_m - state.y_m)
         if d_m <= reach_m:
             return ""
-        return (f"{r.rule} at ({r.x_m:.1f}, {r.y_m:.1f}) is {d_m:.0f} m from where {r.robot_id}'s last state put it "
+        return (f"{what} at ({x_m:.1f}, {y_m:.1f}) is {d_m:.0f} m from where {robot_id}'s last state put it "
                 f"({state.x_m:.1f}, {state.y_m:.1f}, {age_s:.1f} s ago)")
 
     # -- what the robots publish ----------------------------------------------------------------------------
@@ -318,7 +343,7 @@ class WorldService:
             # counted in results.json as obeying) for another
             why = ("which is no robot of this mission" if ack.robot_id not in self.robot_ids
                    else "which is not the robot of this key")
-            self.count_dropped(key, f"an ack for {ack.robot_id!r}, {why}")
+            self.count_dropped(key, f"an ack for a robot {why}", f"an ack for {ack.robot_id!r}, {why}")
             return
         # into the file only: the ack itself is on the bus already (robot/<id>/ack), and a command to fifty robots
         # would otherwise put a hundred more messages on the router while the acks are on their way to the operator

@@ -187,6 +187,43 @@ def test_the_world_names_a_robots_neighbours_nearest_first_with_their_velocities
     assert age == (pytest.approx(0.4), pytest.approx(30.0))
 
 
+def test_a_sensing_sees_only_what_the_named_robots_sensors_could_from_where_it_is():
+    from hrt.messages import SenseRequest
+
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    live.run(40.0)  # everyone is out in the area, states heard
+    service, world = live.service, live.service.world
+    carrier = "c000"
+    state = service.states[carrier]
+    own_range = live.scenario.robots.carrier.sensing_range_m
+
+    def ask(robot_id, x, y, range_m):
+        return live.bus.request(keys.WORLD_SENSE, SenseRequest(robot_id, x, y, range_m), 1.0)
+
+    def world_sees(x, y, range_m):
+        [(waiting, _gone)] = world.sense(np.array([[x, y]]), np.array([range_m]))
+        return tuple(waiting.tolist())
+
+    # a range far beyond a carrier's sensors is answered for the carrier's own range
+    wide = 200.0
+    assert len(world_sees(state.x_m, state.y_m, wide)) > len(world_sees(state.x_m, state.y_m, own_range))
+    assert ask(carrier, state.x_m, state.y_m, wide).waiting_ids == world_sees(state.x_m, state.y_m, own_range)
+    # asked from a building far from where the carrier's states put it: nothing in sight, however often asked
+    far = max(map(tuple, world.victims_xy.tolist()), key=lambda v: np.hypot(v[0] - state.x_m, v[1] - state.y_m))
+    assert np.hypot(far[0] - state.x_m, far[1] - state.y_m) > 30.0 and world_sees(*far, own_range)
+    for k in range(200):
+        reply = ask(carrier, far[0] + k * 0.01, far[1], own_range)
+        assert reply.waiting_ids == () and reply.robots_xy_m == ()
+    # a robot the mission does not have gets no answer
+    assert ask("z999", state.x_m, state.y_m, own_range) is None
+    dropped = {why: n for (key, why), n in service.dropped.items() if key == keys.WORLD_SENSE}
+    assert dropped == {f"a sensing range beyond c000's {own_range:g} m": 1,
+                       "a sensing for c000 far from its last state": 200,
+                       "a sensing for 'z999', which is no robot of this mission": 1}
+    live.service.end("test")
+    live.bus.pump()
+
+
 def test_a_rule_asked_for_a_robot_far_from_where_its_own_states_put_it_is_refused():
     from hrt.messages import RuleRequest
 
