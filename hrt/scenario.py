@@ -47,6 +47,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -549,9 +550,10 @@ def request_refusal(scenario: Scenario, kind: str, victim: int | None, zone: str
     return ""
 
 
-def load_scenario(name_or_path: str) -> Scenario:
-    """A packaged scenario by name (``6C``, ``default``...) or a scenario file by path."""
+def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
+    """A packaged scenario by name (``6C``, ``default``...) or a scenario file by path (a str or a Path)."""
     path = Path(name_or_path)
+    name_or_path = str(name_or_path)
     if name_or_path.endswith(".toml") or path.is_file():
         if not path.is_file():
             what = "is not a file" if path.exists() else "not found"

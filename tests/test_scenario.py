@@ -24,6 +24,7 @@ def test_a_scenario_file_may_name_a_map_next_to_it(tmp_path):
     (tmp_path / "s.toml").write_text('name = "s"\nmap = "mine.toml"\n[team]\nobserver = 2\n')
     scenario = load_scenario(str(tmp_path / "s.toml"))
     assert scenario.world.victims == 7 and scenario.map_name == "mine"
+    assert load_scenario(tmp_path / "s.toml") == scenario  # a Path as well as a str
 
 
 def test_a_victim_site_outside_the_rescue_area_is_named(tmp_path):
