@@ -27,8 +27,9 @@ the reason on ``human/<id>/reply`` and keeps the rest open, and publishes each p
 * **the human-safety monitor** (:class:`hrt.human_side.SafetyMonitor`) over the robots' states against where the
   people are: sampled at every state a robot publishes (its decision rate), not at every physics step as in the
   lockstep runner.
-* **a resumed world service** (``hrt world --resume``) starts the people and the arbiter afresh: their state is
-  not in the log (the victims' is).
+* **no resumed world service**: the log holds the victims' state, not the people's, their requests or the
+  arbiter's, so ``hrt world --resume`` refuses a mission with people, requests, faults or assertions
+  (:func:`hrt.scenario.resume_refusal`; it had started them afresh and played the script again, a drain twice).
 * **the outcome** the scenario's assertions are checked against at the end (:meth:`verdicts`), with the
   tolerance :data:`TOLERANCE_DECISIONS` decision periods for what a live mission cannot time exactly.
 """

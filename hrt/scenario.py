@@ -454,17 +454,35 @@ def rescue_note(scenario: Scenario) -> str:
     return ""
 
 
+def scripted_parts(scenario: Scenario) -> list[str]:
+    """What of a scripted mission ``scenario`` has, by name (people, requests, faults, assertions, the needs
+    arbiter): what only a whole run, from its start, plays and checks."""
+    return [name for name, present in (("people", scenario.humans), ("requests", scenario.requests),
+                                       ("faults", scenario.faults), ("assertions", scenario.assertions),
+                                       ("the needs arbiter", scenario.arbiter)) if present]
+
+
 def lockstep_refusal(scenario: Scenario) -> str:
     """Why ``--lockstep`` (robots' brains in their nodes, stepped by the world) cannot run ``scenario`` ("" when it
     can): it steps the robots of a trial only, not a scripted mission's people, requests and faults, nor checks
     its assertions; ``hrt run-mission FILE`` runs those in one lockstep trial, ``hrt mission`` live."""
-    parts = [name for name, present in (("people", scenario.humans), ("requests", scenario.requests),
-                                         ("faults", scenario.faults), ("assertions", scenario.assertions),
-                                         ("the needs arbiter", scenario.arbiter)) if present]
+    parts = scripted_parts(scenario)
     if not parts:
         return ""
     return (f"--lockstep steps a scenario's robots only, and {scenario.name} has {', '.join(parts)}: run it with "
             f"hrt run-mission FILE (one lockstep trial, its assertions checked) or live without --lockstep")
+
+
+def resume_refusal(scenario: Scenario) -> str:
+    """Why a world service of ``scenario`` that died cannot be resumed from its log ("" when it can): the log
+    holds the victims' state, not the people's, their open requests, the arbiter's teams or what the assertions
+    are checked against, and a resumed world would play the script (walks, requests, faults such as a drain) again
+    from its start."""
+    parts = scripted_parts(scenario)
+    if not parts:
+        return ""
+    return (f"{scenario.name} has {', '.join(parts)}, whose state the mission log does not hold (a resumed world "
+            f"would play its script again): it cannot be resumed")
 
 
 def check_script(scenario: Scenario, where: str) -> None:

@@ -140,6 +140,25 @@ def test_the_world_killed_under_hrt_mission_is_resumed_by_the_command_it_prints_
     assert processes_of(mission) == []
 
 
+def test_the_world_killed_under_a_scripted_mission_ends_it_at_once_saying_it_cannot_be_resumed(tmp_path):
+    mission = f"lostp{os.getpid()}"
+    argv = mission_argv(mission, free_port(), tmp_path, 200.0, speed=10.0,
+                        scenario="examples/missions/operator-and-faults.toml")
+    with launched(argv, tmp_path / "mission.out", mission) as launcher:
+        log_path = tmp_path / "mission.log"
+        wait_for(lambda: log_path.exists() and '"mission_start"' in log_path.read_text(), "the mission's start")
+        world = subprocess.run(["pgrep", "-f", "--", f"hrt.cli world --mission {mission} "], capture_output=True,
+                               text=True).stdout.split()
+        assert len(world) == 1
+        os.kill(int(world[0]), signal.SIGKILL)
+        # it does not wait out the mission's 200 s (20 s of wall time) for a world that may not come back
+        assert launcher.wait(timeout=15) == 1
+    said = (tmp_path / "mission.out").read_text()
+    assert "The mission operator-and-faults has people, requests, faults, assertions" in said
+    assert "cannot be resumed: it ends now" in said and "resume it from its log" not in said
+    assert processes_of(mission) == []
+
+
 def test_a_console_script_started_before_its_secured_mission_logs_in_once_the_mission_is_up(tmp_path):
     mission = f"early{os.getpid()}"
     port = free_port()
@@ -260,6 +279,31 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_left_running(tmp_path, ar
     assert done.returncode == 2
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
     assert processes_of(mission) == []
+
+
+def test_a_world_resumed_from_no_mission_log_or_for_a_scripted_mission_is_refused_in_one_line(tmp_path):
+    import msgspec
+
+    from hrt.messages import MissionEvent, MissionStart
+
+    start = MissionStart(mission="m", scenario="medic", seed=0, epoch_unix_s=1.0, speed=1.0, duration_s=300.0)
+    log = tmp_path / "mission.log"
+    log.write_bytes(msgspec.json.encode(MissionEvent(event="mission_start", stamp_s=0.0,
+                                                     detail=msgspec.json.encode(start).decode())) + b"\n")
+    not_a_log = tmp_path / "other.log"
+    not_a_log.write_text('{"event": "pick_up", "stamp_s": 1.0}\n')
+    for resume, scenario, message in [
+            (tmp_path / "none.log", "3C3O-C", "--resume: no log file"),
+            (not_a_log, "3C3O-C", "has no mission_start event: not a mission log"),
+            # a resumed world would walk the people and play the requests and faults (a drain) again
+            (log, "examples/missions/operator-and-faults.toml",
+             "--resume: operator-and-faults has people, requests, faults, assertions, whose state the mission log "
+             "does not hold")]:
+        done = subprocess.run(hrt("world", "--mission", f"res{os.getpid()}", "--scenario", scenario, "--resume",
+                                  str(resume)), capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+        assert len(done.stderr.strip().splitlines()) == 1
+    assert processes_of(f"res{os.getpid()}") == []
 
 
 def test_a_taken_port_is_named(tmp_path):

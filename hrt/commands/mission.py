@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.mission_log import commands_obeyed, read_log
     from hrt.mission_report import MissionWatch, report, write_map
     from hrt.output import tell
-    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal, rescue_note
+    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal, rescue_note, resume_refusal
     from hrt.world_port import constants_of
     from vehicles.uav.command import DEFAULT_ALT_M, DEFAULT_LAT_DEG, DEFAULT_LON_DEG
     from vehicles.uav.geo import GeoPoint, LocalFrame
@@ -277,10 +277,12 @@ def run(args: argparse.Namespace) -> int:
                         break
                     lost.append(child.name)
                     if child is world and not args.lockstep:  # (a lockstep mission's time stops with its world)
-                        print(_world_lost_hint(child, watch_time(watch)), file=err, flush=True)
-                        # in real time, so that it ends even if every robot has gone quiet too
-                        resume_by[0] = real.now_s() + max(0.0, scenario.simulation.duration_s + RESUME_GRACE_S
-                                                          - watch_time(watch)) / args.speed
+                        print(_world_lost_hint(child, watch_time(watch), resume_refusal(scenario)), file=err,
+                              flush=True)
+                        if not resume_refusal(scenario):
+                            # in real time, so that it ends even if every robot has gone quiet too
+                            resume_by[0] = real.now_s() + max(0.0, scenario.simulation.duration_s + RESUME_GRACE_S
+                                                              - watch_time(watch)) / args.speed
                     else:
                         print(f"hrt mission: {child.name} ended with code {child.process.returncode} during the "
                               f"mission; it goes on without it", file=err, flush=True)
@@ -525,11 +527,15 @@ def _credentials(args):
 RESUME_GRACE_S = 10.0  # mission seconds past the end a lost world has to come back and end the mission
 
 
-def _world_lost_hint(world, now_s: float) -> str:
+def _world_lost_hint(world, now_s: float, refusal: str = "") -> str:
     """What to do when the mission's world service died: the command that resumes it from its log (its own
-    command line, --log read back with --resume), and what happens if nobody does."""
+    command line, --log read back with --resume), and what happens if nobody does; or, for a mission that cannot
+    be resumed (``refusal``, :func:`hrt.scenario.resume_refusal`), why it ends now."""
     import shlex
 
+    if refusal:
+        return (f"hrt mission: the world service ended with code {world.process.returncode} at {now_s:.0f} s of the "
+                f"mission: every robot holds. The mission {refusal}: it ends now")
     argv = list(world.argv)
     if "--log" in argv:
         argv[argv.index("--log")] = "--resume"

@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.errors import UserInputError
     from hrt.mission_log import MissionLog, read_log
     from hrt.output import tell
-    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal
+    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal, resume_refusal
     from hrt.world_service import WorldService
 
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
@@ -97,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
         events = read.events
         if not any(e.event == "mission_start" for e in events):
             raise UserInputError(f"--resume: {str(args.resume)!r} has no mission_start event: not a mission log")
+        if resume_refusal(scenario):
+            raise UserInputError(f"--resume: {resume_refusal(scenario)}")
         args.log = args.resume
     expect = scenario.team_size if args.expect is None else args.expect
     if not 0 <= expect <= scenario.team_size:
