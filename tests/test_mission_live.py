@@ -210,6 +210,9 @@ def pids_of_group(mission: str, ids: str) -> list[int]:
 
 
 def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tmp_path):
+    """By hand, as on several machines: the robots start before the world and wait for it; a robot of another
+    scenario and a second world are refused; the world killed, robots hold; resumed from its log alone (its
+    speed and duration are the log's), the mission goes on to its end; the ended mission is not resumed again."""
     mission = f"world{os.getpid()}"
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
@@ -219,29 +222,41 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
                     "open_session; s = open_session(embedded_router_config([sys.argv[1]])); time.sleep(600)",
                     endpoint, "--mission", mission], tmp_path / "router.out")
     procs = [router]
+
+    def refused(*argv: str) -> str:
+        done = subprocess.run(hrt(*argv), capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert done.returncode == 2, done.stderr
+        return done.stderr
+
     try:
         time.sleep(0.5)
+        robots = {r: start(hrt("robot", "--id", r, *common, "--timeout", "60"), tmp_path / f"{r}.out")
+                  for r in ("c000", "c001", "c002", "o000", "o001", "o002")}
+        procs += robots.values()
+        time.sleep(4.0)  # no world yet: they wait for it (they had given up within two seconds)
+        assert all(p.poll() is None for p in robots.values()), [(tmp_path / f"{r}.out").read_text() for r in robots]
         # 400 s at 20x: 20 s of wall time, so that robots slow to start on a loaded machine still pick up three
         # victims before the mission ends (with 200 s it timed out twice in full runs at load 8-14)
         world_argv = hrt("world", *common, "--speed", "20", "--duration", "400", "--log", str(log_path))
         world = start(world_argv, tmp_path / "world.out")
         procs.append(world)
-        robots = {r: start(hrt("robot", "--id", r, *common), tmp_path / f"{r}.out")
-                  for r in ("c000", "c001", "c002", "o000", "o001", "o002")}
-        procs += robots.values()
         try:
             wait_for(lambda: log_path.exists() and log_path.read_text().count('"pick_up"') >= 3, "pick-ups")
         except AssertionError as timed_out:  # say what the world and a robot said, for the next one to read
             said = {name: (tmp_path / f"{name}.out").read_text()[-2000:] for name in ("world", "c000")}
             raise AssertionError(f"{timed_out}; log: {log_path.exists() and log_path.read_text()[-1000:]}; {said}")
+        stranger = refused("robot", "--id", "c003", "--mission", mission, "--connect", endpoint, "--scenario", "6C")
+        assert f"mission {mission!r} runs scenario '3C3O-C' seed 0, not '6C' seed 0" in stranger
+        second = refused("world", *common, "--log", str(tmp_path / "second.log"))
+        assert f"a world service is already running in mission {mission!r}" in second
         world.kill()
         world.wait()
         before = read_log(log_path)
         rescued_before = sum(e.count for e in before.events if e.event == "drop_off")
         time.sleep(2.0)
         assert all(p.poll() is None for p in robots.values())  # they wait for the world, they do not give up
-        resumed = start(hrt("world", *common, "--speed", "20", "--duration", "400", "--resume", str(log_path)),
-                        tmp_path / "resumed.out")
+        assert "is not the mission's 20x" in refused("world", *common, "--speed", "5", "--resume", str(log_path))
+        resumed = start(hrt("world", *common, "--resume", str(log_path)), tmp_path / "resumed.out")
         procs.append(resumed)
         assert resumed.wait(timeout=120) == 0, (tmp_path / "resumed.out").read_text()
         for p in robots.values():
@@ -259,8 +274,12 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
     check_log_against_score(after.events, final["rescued"])
     assert final["rescued"] >= rescued_before
     assert final["end"] == "duration reached"
+    assert final["speed"] == 20.0 and final["duration_s"] == pytest.approx(400.0, abs=1.0)  # the log's, not defaults
     lost = {r for r in robots if "world service gone" in (tmp_path / f"{r}.out").read_text()}
     assert lost == set(robots)
+    again = subprocess.run(hrt("world", *common, "--resume", str(log_path)), capture_output=True, text=True,
+                           timeout=60, cwd=ROOT)
+    assert again.returncode == 2 and "ended at 400 s (duration reached): there is nothing to resume" in again.stderr
 
 
 @pytest.mark.parametrize("args, message", [
@@ -296,6 +315,7 @@ def test_a_world_resumed_from_no_mission_log_or_for_a_scripted_mission_is_refuse
             (tmp_path / "none.log", "3C3O-C", "--resume: no log file"),
             (not_a_log, "3C3O-C", "has no mission_start event: not a mission log"),
             # a resumed world would walk the people and play the requests and faults (a drain) again
+            (log, "3C3O-C", "the log is of mission 'm', not "),  # another mission's log
             (log, "examples/missions/operator-and-faults.toml",
              "--resume: operator-and-faults has people, requests, faults, assertions, whose state the mission log "
              "does not hold")]:
@@ -303,6 +323,11 @@ def test_a_world_resumed_from_no_mission_log_or_for_a_scripted_mission_is_refuse
                                   str(resume)), capture_output=True, text=True, timeout=60, cwd=ROOT)
         assert done.returncode == 2 and message in done.stderr, done.stderr
         assert len(done.stderr.strip().splitlines()) == 1
+    # and a new mission does not write into a log that holds one: it would read back as a single mission
+    done = subprocess.run(hrt("world", "--mission", f"res{os.getpid()}", "--scenario", "3C3O-C", "--log", str(log)),
+                          capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 2 and "already holds a mission's events" in done.stderr
+    assert log.read_bytes().count(b"\n") == 1  # untouched
     assert processes_of(f"res{os.getpid()}") == []
 
 

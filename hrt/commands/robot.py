@@ -150,10 +150,21 @@ def run(args: argparse.Namespace) -> int:
                 presence.announce(robot_id)
         # each robot of a group publishes and asks as itself; a single robot uses the bus as it is
         buses = {robot_id: bus if len(ids) == 1 else bus.endpoint(robot_id) for robot_id in ids}
-        try:
-            first = BusWorld(buses[ids[0]], ids[0], timeout_s=1.0, attempts=max(1, int(args.timeout)))
-        except WorldUnreachable as exc:
-            raise UserInputError(f"{exc}; is `hrt world` running in mission {args.mission!r}?") from None
+        # the world may come after the robots: ask until --timeout (with no world on the bus a query comes back
+        # at once, so the tries are counted in real time, not in requests)
+        deadline = real.now_s() + args.timeout
+        first = None
+        while first is None:
+            try:
+                first = BusWorld(buses[ids[0]], ids[0], timeout_s=1.0, attempts=1)
+            except WorldUnreachable:
+                if stop():
+                    return 0  # (as a stop while waiting for the mission's start)
+                if real.now_s() > deadline:
+                    raise UserInputError(f"the world service did not answer on {keys.WORLD_CONSTANTS} within "
+                                         f"{args.timeout:g} s; is `hrt world` running in mission {args.mission!r}?"
+                                         ) from None
+                bus.pump(timeout_s=0.2)
         worlds = {robot_id: first if robot_id == ids[0] else
                   BusWorld(buses[robot_id], robot_id, timeout_s=1.0, constants=first.constants) for robot_id in ids}
         if args.lockstep:
@@ -172,6 +183,11 @@ def run(args: argparse.Namespace) -> int:
                 bus.pump(timeout_s=0.1)
         if stop():
             return 0
+        if (start.scenario, start.seed) != (scenario.name, args.seed):
+            # its roster, its map and its victims would not be the world's: it would act on another mission
+            raise UserInputError(f"mission {args.mission!r} runs scenario {start.scenario!r} seed {start.seed}, not "
+                                 f"{scenario.name!r} seed {args.seed}: start the robot with the world's --scenario "
+                                 f"and --seed")
         clock.start(start)
         nodes = []
         closer = None

@@ -52,11 +52,15 @@ def zenoh_defaults(args: argparse.Namespace) -> None:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_live_arguments(parser)
-    parser.add_argument("--speed", type=positive("--speed"), default=1.0, help="mission time runs K times faster than real time")
+    parser.add_argument("--speed", type=positive("--speed"), default=None,
+                        help="mission time runs K times faster than real time (default 1; resumed: the mission's)")
     parser.add_argument("--duration", type=positive("--duration"), default=None, metavar="S",
-                        help="mission seconds (default: the scenario's)")
-    parser.add_argument("--log", type=Path, default=Path("mission.log"), help="mission log file (JSON Lines, appended)")
-    parser.add_argument("--resume", type=Path, default=None, metavar="LOG", help="rebuild the state from this log and go on")
+                        help="mission seconds (default: the scenario's; resumed: the mission's)")
+    parser.add_argument("--log", type=Path, default=Path("mission.log"),
+                        help="mission log file (JSON Lines; a new mission refuses one that holds events)")
+    parser.add_argument("--resume", type=Path, default=None, metavar="LOG",
+                        help="rebuild the state of a mission whose world is gone from its log, and go on with it "
+                             "(its mission name, scenario, seed, speed and duration)")
     parser.add_argument("--expect", type=int, default=None, metavar="N",
                         help="wait until N robots of the team are present before mission time starts (default: all)")
     parser.add_argument("--lockstep", action="store_true",
@@ -76,9 +80,9 @@ def run(args: argparse.Namespace) -> int:
     from hrt import keys
     from hrt.clock import WallClock
     from hrt.errors import UserInputError
-    from hrt.mission_log import MissionLog, read_log
+    from hrt.mission_log import MissionLog
     from hrt.output import tell
-    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal, resume_refusal
+    from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal
     from hrt.world_service import WorldService
 
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
@@ -86,26 +90,24 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise UserInputError(f"--seed must be >= 0, got {args.seed}")
     scenario = load_scenario(args.scenario)
+    if args.lockstep and args.resume is not None:
+        raise UserInputError("--resume does not go with --lockstep (a lockstep run repeats from its seed)")
+    events = []
+    if args.resume is not None:
+        events = _resumable_events(args, scenario)
+        args.log = args.resume
+    elif args.log.exists() and args.log.stat().st_size > 0 and not args.lockstep:
+        raise UserInputError(f"--log {str(args.log)!r} already holds a mission's events: give another --log (a new "
+                             f"mission, a new log), or --resume it to go on with that mission")
+    if args.speed is None:
+        args.speed = 1.0
     if args.duration is not None:
         scenario = scenario.with_duration(args.duration)
         tell(cut_off_note(scenario))
-    events = []
-    if args.resume is not None:
-        if not args.resume.is_file():
-            raise UserInputError(f"--resume: no log file {str(args.resume)!r}")
-        read = read_log(args.resume)
-        events = read.events
-        if not any(e.event == "mission_start" for e in events):
-            raise UserInputError(f"--resume: {str(args.resume)!r} has no mission_start event: not a mission log")
-        if resume_refusal(scenario):
-            raise UserInputError(f"--resume: {resume_refusal(scenario)}")
-        args.log = args.resume
     expect = scenario.team_size if args.expect is None else args.expect
     if not 0 <= expect <= scenario.team_size:
         raise UserInputError(f"--expect must be within 0..{scenario.team_size} (the team), got {expect}")
     if args.lockstep:
-        if args.resume is not None:
-            raise UserInputError("--resume does not go with --lockstep (a lockstep run repeats from its seed)")
         if lockstep_refusal(scenario):
             raise UserInputError(lockstep_refusal(scenario))
         return _run_lockstep(args, scenario, expect)
@@ -116,13 +118,13 @@ def run(args: argparse.Namespace) -> int:
         log = MissionLog(args.log, real)
         service = WorldService(bus, scenario, args.seed, args.mission, clock, log)
         presence.watch(service.robot_present)
+        if not _alone(bus, presence, real):
+            raise UserInputError(f"a world service is already running in mission {args.mission!r} (one world per "
+                                 f"mission; --resume only a world that is gone)")
         presence.announce("world")
         if events:
             service.resume(events)
             start = service.start
-            if start.scenario != scenario.name or start.seed != args.seed:
-                raise UserInputError(f"--resume: the log is of scenario {start.scenario!r} seed {start.seed}, "
-                                     f"not {scenario.name!r} seed {args.seed}")
             clock.start(start)
             service.begin(start.epoch_unix_s, start.speed)
         else:
@@ -136,8 +138,8 @@ def run(args: argparse.Namespace) -> int:
             epoch = WallClock(args.speed)  # now is mission time zero
             start = service.begin(epoch.epoch_unix_s, args.speed)
             clock.start(start)
-        print(f"hrt world: mission {args.mission!r} started ({scenario.name}, seed {args.seed}, "
-              f"{args.speed:g}x, {scenario.simulation.duration_s:g} s)", file=sys.stderr, flush=True)
+        print(f"hrt world: mission {args.mission!r} {'resumed' if events else 'started'} ({scenario.name}, seed "
+              f"{args.seed}, {args.speed:g}x, {scenario.simulation.duration_s:g} s)", file=sys.stderr, flush=True)
         duration = scenario.simulation.duration_s
         period_real_s = scenario.simulation.decision_dt_s / args.speed / 4
         republish_s = -1.0
@@ -220,3 +222,56 @@ def _run_lockstep(args: argparse.Namespace, scenario, expect: int) -> int:
     print(f"hrt world: lockstep mission over ({reason}): {result.rescued} of {score.victims} rescued",
           file=sys.stderr, flush=True)
     return 0 if reason == "duration reached" else 1
+
+
+def _resumable_events(args: argparse.Namespace, scenario) -> list:
+    """The events of ``--resume LOG``, once it is a log of this very mission that can go on: it has begun and not
+    ended, it is of the mission name, scenario and seed given, and a mission with a script is not resumed
+    (:func:`hrt.scenario.resume_refusal`). The mission's speed and duration are its log's: given otherwise,
+    refused; not given, taken from it."""
+    import msgspec
+
+    from hrt.errors import UserInputError
+    from hrt.messages import MissionStart
+    from hrt.mission_log import read_log
+    from hrt.scenario import resume_refusal
+
+    where = f"--resume {str(args.resume)!r}"
+    if not args.resume.is_file():
+        raise UserInputError(f"--resume: no log file {str(args.resume)!r}")
+    events = read_log(args.resume).events
+    begun = [e for e in events if e.event == "mission_start"]
+    if not begun:
+        raise UserInputError(f"--resume: {str(args.resume)!r} has no mission_start event: not a mission log")
+    try:
+        start = msgspec.json.decode(begun[0].detail, type=MissionStart)
+    except (msgspec.DecodeError, msgspec.ValidationError):
+        raise UserInputError(f"{where}: its mission_start event is not readable: not a log hrt world wrote") from None
+    ended = [e for e in events if e.event == "mission_end"]
+    if ended:
+        raise UserInputError(f"{where}: mission {start.mission!r} ended at {ended[-1].stamp_s:.0f} s "
+                             f"({ended[-1].detail or 'its end'}): there is nothing to resume")
+    if resume_refusal(scenario):
+        raise UserInputError(f"--resume: {resume_refusal(scenario)}")
+    if start.mission != args.mission:
+        raise UserInputError(f"{where}: the log is of mission {start.mission!r}, not {args.mission!r} (--mission)")
+    if start.scenario != scenario.name or start.seed != args.seed:
+        raise UserInputError(f"--resume: the log is of scenario {start.scenario!r} seed {start.seed}, "
+                             f"not {scenario.name!r} seed {args.seed}")
+    for flag, given, own, unit in (("--speed", args.speed, start.speed, "x"),
+                                   ("--duration", args.duration, start.duration_s, " s")):
+        if given is not None and given != own:
+            raise UserInputError(f"{where}: {flag} {given:g} is not the mission's {own:g}{unit} (its log's "
+                                 f"mission_start): a resumed mission goes on at its own; leave {flag} out")
+    args.speed, args.duration = start.speed, start.duration_s
+    return events
+
+
+def _alone(bus, presence, real, settle_s: float = 0.3) -> bool:
+    """No other world service's liveliness token is on the bus (``alive/world``): a mission has one world."""
+    seen: dict[str, bool] = {}
+    presence.watch(lambda node, alive: seen.__setitem__(node, alive), node_expr="world")
+    until = real.now_s() + settle_s
+    while real.now_s() < until:  # the watch's history tells who is there already
+        bus.pump(timeout_s=0.05)
+    return not seen.get("world", False)
