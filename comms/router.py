@@ -30,6 +30,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--listen", action="append", required=True, metavar="EP")
     parser.add_argument("--credentials", default=None, metavar="FILE")
     args = parser.parse_args(argv)
+    if args.credentials and "RUST_LOG" not in os.environ:
+        # the refusals are only in Zenoh's access-control log: on for a secured router started by hand too
+        from comms.zenoh_auth import ACL_LOG_FILTER
+
+        os.environ["RUST_LOG"] = ACL_LOG_FILTER
+        os.environ.setdefault("NO_COLOR", "1")  # plain lines, as the summary reads them
     summary = AclLogFilter.install() if args.credentials else None
     zenoh.init_log_from_env_or("error")
     stop = threading.Event()

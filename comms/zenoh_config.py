@@ -132,11 +132,31 @@ def _explain_open_error(config: zenoh.Config, exc: Exception) -> str:
         endpoint = bound.group(1) if bound else ", ".join(_as_list(_get(config, "listen/endpoints")))
         return f"cannot listen on {endpoint}: the address is already in use (another hrt mission or router?)"
     if "Unable to connect to any of" in text:
-        endpoints = ", ".join(_as_list(_get(config, "connect/endpoints")))
+        listed = _as_list(_get(config, "connect/endpoints"))
+        endpoints = ", ".join(listed)
+        answering = [e for e in listed if _tcp_answers(e)]
+        if answering:  # something listens there, yet no session: a secured router that refused the login
+            return (f"the Zenoh router at {', '.join(answering)} refused the session: is it secured? Log in with the "
+                    f"mission's --credentials FILE and --user (operator, robot or world), the ones its router was "
+                    f"started with")
         return f"cannot reach a Zenoh router at {endpoints or 'the configured endpoints'}: is it running?"
     if bound is not None:
         return f"cannot listen on {bound.group(1)}: {text}"
     return f"cannot open a Zenoh session: {text}"
+
+
+def _tcp_answers(endpoint: str, timeout_s: float = 0.5) -> bool:
+    """Whether a TCP connection to ``tcp/HOST:PORT`` is accepted (other protocols: not known, False)."""
+    import socket
+
+    match = re.fullmatch(r"tcp/\[?([^\]]+?)\]?:(\d+)(#.*)?", endpoint)
+    if match is None:
+        return False
+    try:
+        with socket.create_connection((match.group(1), int(match.group(2))), timeout=timeout_s):
+            return True
+    except OSError:
+        return False
 
 
 def _get(config: zenoh.Config, key: str) -> object:

@@ -35,6 +35,7 @@ COMMANDS: dict[str, str] = {
     "robot": "hrt.commands.robot",
     "log": "hrt.commands.log",
     "schema": "hrt.commands.schema",
+    "credentials": "comms.credentials_command",
 }
 
 

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import threading
+import time
 
 import pytest
 from zenoh_harness import eventually, free_tcp_endpoint
@@ -130,7 +131,7 @@ def session_as(endpoint, credentials, user):
 
 def test_only_an_operator_can_command_and_the_router_log_counts_every_refused_attempt(router):
     endpoint, credentials, log = router
-    with pytest.raises(UserInputError, match="cannot reach a Zenoh router"):
+    with pytest.raises(UserInputError, match="refused the session: is it secured"):
         session_as(endpoint, credentials, None).close()  # no credentials: no link at all
     received: list[str] = []
     with session_as(endpoint, credentials, "c1") as robot, \
@@ -160,6 +161,39 @@ def test_only_an_operator_can_command_and_the_router_log_counts_every_refused_at
     for user in ("c1", "alice"):
         assert {d: n for d, n in denials.items() if d[0] == user} in ({}, {(user, "put", "hrt/m/robot"): 1,
                                                                            (user, "delete", "hrt/m/robot"): 1})
+
+
+def test_a_mission_secured_by_hand_with_hrt_credentials_refuses_a_robots_commands_and_its_router_counts_them(
+        tmp_path):
+    path = tmp_path / "drill.json"
+    wrote = subprocess.run([sys.executable, "-m", "hrt.cli", "credentials", str(path), "--mission", "m"],
+                           capture_output=True, text=True, timeout=60)
+    assert wrote.returncode == 0, wrote.stderr
+    assert f"python -m comms.router --listen tcp/0.0.0.0:7447 --credentials {path}" in wrote.stdout
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600
+    credentials = load_credentials(path)
+    assert {name: u.role for name, u in credentials.users.items() if u.role != "router"} == {
+        "operator": "operator", "robot": "robot", "world": "world"}
+    again = subprocess.run([sys.executable, "-m", "hrt.cli", "credentials", str(path), "--mission", "m"],
+                           capture_output=True, text=True, timeout=60)
+    assert again.returncode == 2 and "exists: its logins stay as they are" in again.stderr
+    assert load_credentials(path).users == credentials.users  # untouched
+    endpoint = free_tcp_endpoint()
+    env = {k: v for k, v in os.environ.items() if k != "RUST_LOG"}  # as a user starts it: no log settings
+    router = subprocess.Popen([sys.executable, "-m", "comms.router", "--listen", endpoint, "--credentials", str(path)],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        eventually(lambda: router.stdout.readline().strip() == "ready")
+        with session_as(endpoint, credentials, "robot") as robot:
+            for _ in range(50):
+                robot.put("hrt/m/robot/all/cmd", b'{"verb": "pause"}')
+            time.sleep(1.0)  # the router's summary of refusals is written a few times a second
+    finally:
+        router.terminate()
+        said = router.communicate(timeout=10)[0]
+    puts = {key: n for (user, message, key), n in count_denials(said.splitlines()).items()
+            if user == "robot" and message == "put"}
+    assert puts.get("hrt/m/robot/all/cmd") == 50, said[-2000:]
 
 
 def test_counting_denials_reads_zenohs_trace_lines():
@@ -203,6 +237,16 @@ def test_hrt_console_logs_in_with_the_operators_credentials_and_refuses_a_robots
                                  timeout=60)
     assert as_operator.returncode == 0, as_operator.stdout + as_operator.stderr
     assert "cannot reach" not in as_operator.stdout
+
+
+def test_a_login_the_secured_router_refuses_is_named_as_such_not_as_a_router_that_is_not_running(router, tmp_path):
+    endpoint, credentials, _log = router
+    other = create_credentials(tmp_path / "other.json", "m")  # another mission's passwords
+    for user, creds in ((None, credentials), ("robot", other)):
+        with pytest.raises(UserInputError) as refused:
+            session_as(endpoint, creds, user)
+        assert str(refused.value).startswith(f"the Zenoh router at {endpoint} refused the session: is it secured?")
+        assert "--credentials FILE and --user" in str(refused.value)
 
 
 WORLD_ONLY = ("robot/c1/task", "robot/c1/fault", "team/assignment", "team/arbiter", "team/t0/awards", "world/score",
