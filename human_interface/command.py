@@ -60,8 +60,12 @@ def run(args: argparse.Namespace) -> int:
         check_chunk(args.operator, "operator name")
     except ValueError as exc:
         raise UserInputError(str(exc)) from None
-    if args.script is not None and not Path(args.script).is_file():
-        raise UserInputError(f"script {args.script!r} does not exist")
+    if args.script is not None:  # a file, or anything readable that is not a folder (/dev/stdin, a pipe)
+        script = Path(args.script)
+        if not script.exists():
+            raise UserInputError(f"script {args.script!r} does not exist")
+        if script.is_dir():
+            raise UserInputError(f"script {args.script!r} is a directory, not a file of commands")
     if not args.connect and args.zenoh_config is None:
         args.connect = [DEFAULT_CONNECT]
     credentials_path = Path(args.credentials) if args.credentials else default_credentials_path(args.mission)

@@ -134,6 +134,18 @@ def test_with_no_mission_reachable_an_order_is_one_line_and_the_console_keeps_ru
     assert done.returncode == 2
 
 
+def test_a_script_is_any_readable_file_but_a_folder_or_a_missing_one_is_one_line(tmp_path: Path):
+    endpoint = free_tcp_endpoint()
+    env = {**os.environ, "HRT_STATE_DIR": str(tmp_path)}
+    for script, code, said in ((str(tmp_path / "none.hrt"), 2, "does not exist"),
+                               (str(tmp_path), 2, "is a directory, not a file of commands"),
+                               ("/dev/null", 0, "")):  # an empty script: nothing to do, done
+        done = subprocess.run([*HRT, "--connect", endpoint, "--script", script], capture_output=True, text=True,
+                              timeout=60, env=env)
+        assert done.returncode == code, done.stdout + done.stderr
+        assert said in done.stderr and "Traceback" not in done.stderr
+
+
 def test_a_console_knows_the_missions_robots_from_the_team_assignment_before_their_first_states():
     from hrt import keys
     from hrt.bus import InMemoryBus
