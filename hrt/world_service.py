@@ -100,6 +100,7 @@ class WorldService:
         self.dropped: dict[tuple[str, str], int] = {}  # bad messages dropped, per key and why
         self.states: dict[str, RobotState] = {}
         self.alive: set[str] = set()
+        self.ever_present: set[str] = set()  # every robot that took part, even for a while
         # people and the needs arbiter, when the scenario has them (its teams are the arbiter's then)
         self.team = LiveTeam(self) if scenario.uses_arbiter else None
         self.assignment: TeamAssignment = initial_teams(scenario) if self.team is None else self.team.start_assignment()
@@ -199,6 +200,7 @@ class WorldService:
             return
         if alive and robot_id not in self.alive:
             self.alive.add(robot_id)
+            self.ever_present.add(robot_id)
             self._event("robot_joined", robot_id=robot_id)
         elif not alive and robot_id in self.alive:
             self.alive.discard(robot_id)

@@ -249,6 +249,11 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
         assert f"mission {mission!r} runs scenario '3C3O-C' seed 0, not '6C' seed 0" in stranger
         second = refused("world", *common, "--log", str(tmp_path / "second.log"))
         assert f"a world service is already running in mission {mission!r}" in second
+        # a world whose robots never come (another mission's name) runs its time out and says so, exit 1
+        alone = subprocess.run(hrt("world", "--mission", f"{mission}x", "--connect", endpoint, "--scenario", "3C3O-C",
+                                   "--start-timeout", "1", "--speed", "100", "--duration", "20", "--log",
+                                   str(tmp_path / "alone.log")), capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert alone.returncode == 1 and "no robot of the team took part" in alone.stderr, alone.stderr
         world.kill()
         world.wait()
         before = read_log(log_path)

@@ -164,6 +164,10 @@ def run(args: argparse.Namespace) -> int:
         service.close()
     print(f"hrt world: mission over ({end.reason}): {end.score.rescued} of {end.score.victims} rescued",
           file=sys.stderr, flush=True)
+    if not service.ever_present and expect > 0:
+        print(f"hrt world: no robot of the team took part in mission {args.mission!r} (were they started with "
+              f"--mission {args.mission} and this world's router?)", file=sys.stderr, flush=True)
+        return 1
     return 0
 
 
