@@ -535,6 +535,42 @@ def test_a_bad_robot_group_is_one_line_and_exit_2(ids, extra, message):
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
 
 
+def test_a_drone_started_at_another_speed_than_the_mission_is_named_and_one_at_its_speed_flies(tmp_path):
+    mission = f"pace{os.getpid()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    common = ["--mission", mission, "--connect", endpoint, "--scenario", "3C3O-C"]
+    router = start([sys.executable, "-m", "comms.router", "--listen", endpoint], tmp_path / "router.out")
+    procs = [router]
+    try:
+        wait_for(lambda: "ready" in (tmp_path / "router.out").read_text(), "the router")
+        procs.append(start(hrt("world", *common, "--speed", "20", "--duration", "600", "--expect", "1",
+                               "--log", str(tmp_path / "mission.log")), tmp_path / "world.out"))
+        for uav_speed, expected in (("1", "refused"), ("20", "flies")):
+            link = free_port()
+            drone = start(hrt("uav", "--model", "point-mass", "--speed", uav_speed, "--gcs", f"udp:127.0.0.1:{link}",
+                              "--listen", "udp:127.0.0.1:0", "--param", "FS_LINK_ENABLE=0"),
+                          tmp_path / f"uav{uav_speed}.out")
+            procs.append(drone)
+            robot = start(hrt("robot", "--id", "o000", *common, "--body", f"mavlink:udp:127.0.0.1:{link}"),
+                          tmp_path / f"o000-{uav_speed}.out")
+            procs.append(robot)
+            said = tmp_path / f"o000-{uav_speed}.out"
+            if expected == "refused":
+                assert robot.wait(timeout=60) == 2, said.read_text()
+                assert "runs at about 1x, the mission at 20x" in said.read_text()
+                assert "start its hrt uav with --speed 20" in said.read_text()
+                drone.kill()
+                drone.wait()
+            else:
+                wait_for(lambda: "hrt robot o000: observer" in said.read_text(), "the drone's robot at work")
+                assert robot.poll() is None, said.read_text()
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        kill_all(mission)
+
+
 def test_a_drone_port_already_taken_is_named_and_the_offset_moves_the_drones(tmp_path):
     import socket
 

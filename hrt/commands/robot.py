@@ -214,6 +214,10 @@ def run(args: argparse.Namespace) -> int:
                                              f"within {args.timeout:g} s (is its `hrt uav --gcs` pointing there?)")
                     body.update()
                     bus.pump(timeout_s=0.05)
+                mismatch = _drone_speed_mismatch(body, real, bus, start.speed, stop)
+                if mismatch:
+                    closer()
+                    raise UserInputError(f"the drone at udp:{address[0]}:{address[1]} {mismatch}")
             nodes.append(RobotNode(buses[robot_id], scenario, robot_id, body, clock, worlds[robot_id], assignment,
                                    advance_body=advance, own_commands=False))
         commands = GroupCommands(bus, nodes, [rid for rid, _ in scenario.roster()])  # one subscription for all
@@ -248,6 +252,31 @@ def _assignment_request(robot_id: str):
     from hrt.messages import ConstantsRequest
 
     return ConstantsRequest(robot_id)
+
+
+def _drone_speed_mismatch(body, real, bus, mission_speed: float, stop, beats: int = 3, within_s: float = 5.0) -> str:
+    """Why the drone's own time does not run at the mission's speed ("" when it does, or when too few heartbeats
+    came to tell): its heartbeats come once a second of its time, so on the mission clock (the companion's) one
+    every second when both run at one speed, every K seconds when the mission runs K times faster. The shortest of
+    a few gaps is taken (a heartbeat lost on UDP makes one gap longer, never one shorter)."""
+    stamps: list[float] = []
+    last = body.companion.telemetry.heartbeat_s
+    until = real.now_s() + within_s
+    while len(stamps) < beats and real.now_s() < until and not stop():
+        body.update()
+        bus.pump(timeout_s=0.01)
+        heard = body.companion.telemetry.heartbeat_s
+        if heard is not None and heard != last:
+            stamps.append(heard)
+            last = heard
+    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+    if len(gaps) < 2:
+        return ""
+    gap_s = min(gaps)
+    if 0.6 <= gap_s <= 1.6:
+        return ""
+    return (f"runs at about {mission_speed / gap_s:.2g}x, the mission at {mission_speed:g}x (its heartbeats come every "
+            f"{gap_s:.2g} s of mission time instead of 1 s): start its hrt uav with --speed {mission_speed:g}")
 
 
 def _mavlink_body(args, address, origin, clock):
