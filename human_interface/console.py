@@ -26,7 +26,7 @@ from typing import TextIO
 
 from hrt.bus import Bus
 from hrt.messages import MissionConstants
-from human_interface.session import BAD, MAX_LINE_CHARS, QUIT, OperatorSession
+from human_interface.session import BAD, MAX_LINE_CHARS, QUIT, TEAM_WAIT_S, OperatorSession
 
 POLL_S = 0.02
 OUTPUT_KEPT = 2000
@@ -72,7 +72,8 @@ def _run_lines(bus, constants, operator, lines: Iterable[str], output: TextIO, o
         output.write(text + "\n")
         output.flush()
 
-    session = OperatorSession(bus, operator, emit, constants=constants, **options)
+    # a script may start before its mission's world: its first line about robots waits for the team
+    session = OperatorSession(bus, operator, emit, constants=constants, **{"team_wait_s": TEAM_WAIT_S, **options})
     try:
         session.poll(timeout_s=0.1)  # what the mission says first (states, acks)
         for raw in lines:

@@ -43,6 +43,7 @@ from human_interface.snapshot import MissionSnapshot
 CONSTANTS_TIMEOUT_S = 0.5
 PEOPLE_WAIT_S = 1.0  # a request line waits this long for the first person's state (the world sends them at 2 Hz)
 STATE_WAIT_S = 1.0  # an expect or status line waits this long for its robot's first state (sent at 2 Hz)
+TEAM_WAIT_S = 30.0  # a script's line about robots waits this long for the mission's team (a world started later)
 MAX_LINE_CHARS = 500  # a longer line is refused whole (no command needs more; a paste gone wrong does)
 RECONNECT_EVERY_S = 2.0
 LINK_CHECK_S = 1.0
@@ -92,7 +93,10 @@ class OperatorSession:
         where: str = "the mission",
         zones: tuple[str, ...] | None = None,
         quit_ends_mission: bool = False,
+        team_wait_s: float = 0.0,
     ) -> None:
+        """``team_wait_s``: how long (real seconds) a line about robots waits for the mission's team when no robot
+        is known yet, the router reachable (a script's; a terminal's line is answered at once)."""
         if not operator:
             raise ValueError("an operator session needs the operator's name")
         self.operator = operator
@@ -103,6 +107,7 @@ class OperatorSession:
         self.where = where
         self.zones = zones  # the scenario's zones (None: not told; the world checks them)
         self.quit_ends_mission = quit_ends_mission  # hrt mission's console: leaving it ends the mission
+        self.team_wait_s = team_wait_s
         self.asked: set[str] = set()  # ids of the requests this console sent
         self.failed: list[str] = []  # expectations that failed
         self.bad_lines = 0
@@ -174,6 +179,20 @@ class OperatorSession:
         reply = self.bus.request(keys.ASSIGNMENT, ConstantsRequest(robot_id=self.operator), CONSTANTS_TIMEOUT_S)
         if isinstance(reply, TeamAssignment) and self.snapshot.assignment is None:
             self.snapshot.take(reply)
+
+    def _await_team(self) -> None:
+        """A script started before its mission's world: a line about robots waits up to ``team_wait_s`` for the
+        team (asked of the world every RECONNECT_EVERY_S), saying so once, instead of refusing every robot it names
+        as unknown. Not while no router is reachable: that line is refused at once, as on a terminal."""
+        if not self.reachable():
+            return
+        self.emit(f"waiting up to {self.team_wait_s:g} s for the mission's robots (no world has answered yet)")
+        step_s = 0.1
+        for _ in range(round(self.team_wait_s / step_s)):  # counted, as _pump_until does: any clock ends it
+            if self.snapshot.kinds() or self.bus is None:
+                return
+            self._ask_team()
+            self.poll(timeout_s=step_s)
 
     def _await_people(self) -> None:
         """People are known only from their states (``human/<id>/state``): a request line when none has been heard
@@ -261,6 +280,8 @@ class OperatorSession:
             return BAD
         if first:
             self._ask_team()
+        if first in (*VERBS, "expect", "status", "tree") and not self.snapshot.kinds() and self.team_wait_s > 0:
+            self._await_team()
         if first == "request":
             self._await_people()
         if first in ("expect", "status"):

@@ -129,3 +129,38 @@ def test_a_scripts_first_status_line_waits_for_its_robots_first_state_too():
     bus.publish(keys.robot_state("c001"), state("c001"))
     assert session.execute("status c001") == DONE
     assert not any("no state received" in line for line in lines) and any("c001 (carrier" in line for line in lines)
+
+
+def test_a_scripts_line_about_robots_waits_for_a_world_that_comes_later_and_a_terminals_does_not():
+    member = TeamMember("c001", "carrier", "t0", 0, 1, False)
+
+    class WorldLater(InMemoryBus):
+        """The mission's world answers from the fifth pump on: its team assignment comes then."""
+
+        pumps = 0
+
+        def pump(self, max_items: int | None = None, timeout_s: float = 0.0) -> int:
+            self.pumps += 1
+            if self.pumps == 5:
+                self.publish(keys.ASSIGNMENT, TeamAssignment((member,)))
+            return super().pump(max_items, timeout_s)
+
+    for team_wait_s, expected in ((5.0, DONE), (0.0, BAD)):  # a script's session, a terminal's
+        bus = WorldLater(clock=LockstepClock())
+        sent: list[object] = []
+        bus.subscribe(keys.ALL_COMMANDS, lambda key, command: sent.append(command))
+        lines: list[str] = []
+        session = session_on(bus, lines, team_wait_s=team_wait_s)
+        assert session.execute("pause c001") == expected, lines
+        bus.pump()
+        if expected == DONE:
+            assert lines[0] == "waiting up to 5 s for the mission's robots (no world has answered yet)"
+            assert [c.target for c in sent] == ["c001"]
+        else:
+            assert lines == ["unknown robot or kind 'c001': no robot is known yet (is the mission running?)"]
+            assert sent == []
+    # no world at all: the script's line is refused once the wait is over, as before
+    bus = InMemoryBus(clock=LockstepClock())
+    lines = []
+    assert session_on(bus, lines, team_wait_s=1.0).execute("pause c001") == BAD
+    assert lines[-1] == "unknown robot or kind 'c001': no robot is known yet (is the mission running?)"
