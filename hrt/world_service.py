@@ -27,7 +27,10 @@ Rules about failures:
   robot.
 * A robot that goes away (its liveliness token is gone) gives its tasks back to its team (award and round
   reservations), and the victims it carried are put down where it was last seen: waiting again, to be picked
-  up by another robot (event ``dropped``). They were not rescued, so nothing is counted twice.
+  up by another robot (event ``dropped``). They were not rescued, so nothing is counted twice. Given ``link_up``
+  (whether this service reaches its router now), a token gone is judged only LINK_GRACE_REAL_S later, and not at
+  all while the service itself is cut off: a router that restarts takes every token away at once, and the
+  robots, which hold meanwhile, come back with their loads (they had been put down and the robots never told).
 * :meth:`WorldService.resume` rebuilds the state from a log, so a restarted service goes on where the killed
   one stopped.
 
@@ -39,6 +42,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+from collections.abc import Callable
 
 import msgspec
 import numpy as np
@@ -65,6 +69,10 @@ NEIGHBOURS_M = 10.0  # how far around a robot the world names the others (for it
 # A rule is asked where the robot's body is; it may have moved since its last state by at most this fast (the
 # drones' guidance cap, vehicles.uav.guidance; the ground robots are slower) for the state's age and a second more
 FASTEST_ROBOT_M_S = 15.0
+# real seconds a robot's token may be gone before the robot counts as left, when the service knows its own link:
+# the time to tell a robot that left from this service's own link to the router lost (Zenoh withdraws every
+# token at once then, and has no router listed some 20 ms later)
+LINK_GRACE_REAL_S = 0.25
 NOTHING_IN_SIGHT = Sighting(waiting_ids=(), waiting_xy_m=(), needs_supply=(), gone_ids=())
 
 
@@ -83,8 +91,12 @@ def world_of(scenario: Scenario, seed: int) -> World:
 
 class WorldService:
     def __init__(self, bus: Bus, scenario: Scenario, seed: int, mission: str, clock: Clock,
-                 log: MissionLog | None = None) -> None:
+                 log: MissionLog | None = None, link_up: Callable[[], bool] | None = None) -> None:
+        """``link_up``: whether this service reaches its router now (None: a robot's token gone is its leaving)."""
         self.bus = bus
+        self.link_up = link_up
+        self._unseen: dict[str, float] = {}  # robots whose token went, not judged yet: mission time to judge them
+        self._cut_off = False
         self.scenario = scenario
         self.seed = int(seed)
         self.mission = mission
@@ -158,6 +170,7 @@ class WorldService:
         """The service's periodic work at mission time now: conflicts and auctions at the decision rate,
         the score when it changed, the log's fsync."""
         now = self.clock.now_s()
+        self._judge_unseen(now)
         if self.team is not None and self.ended is None:
             self.team.step(now)
         if now + 1e-9 >= self._next_decide_s:
@@ -198,13 +211,41 @@ class WorldService:
         """A node's liveliness token came or went (ignored once the mission is over: robots leave then)."""
         if robot_id not in self.robot_ids or self.ended is not None:
             return
+        if alive and self._unseen.pop(robot_id, None) is not None:
+            return  # back before it was judged gone: it was the link, not the robot
         if alive and robot_id not in self.alive:
             self.alive.add(robot_id)
             self.ever_present.add(robot_id)
             self._event("robot_joined", robot_id=robot_id)
         elif not alive and robot_id in self.alive:
-            self.alive.discard(robot_id)
-            self._robot_gone(robot_id)
+            if self.link_up is None:
+                self.alive.discard(robot_id)
+                self._robot_gone(robot_id)
+            else:
+                self._unseen.setdefault(robot_id, self.clock.now_s() + self._grace_s())
+
+    def _grace_s(self) -> float:
+        return LINK_GRACE_REAL_S * (self.start.speed if self.start is not None else 1.0)
+
+    def _judge_unseen(self, now: float) -> None:
+        """Robots whose token went LINK_GRACE_REAL_S ago and did not come back have left; while this service is
+        cut off from its router, nobody is judged (their deadlines move on)."""
+        if not self._unseen or self.ended is not None:
+            return
+        if not self.link_up():
+            if not self._cut_off:
+                self._cut_off = True
+                _log.warning("world: cut off from the router: the robots whose tokens went are not taken for gone "
+                             "until it is back")
+            for robot_id in self._unseen:
+                self._unseen[robot_id] = now + self._grace_s()
+            return
+        self._cut_off = False
+        for robot_id, at_s in list(self._unseen.items()):
+            if now >= at_s:
+                del self._unseen[robot_id]
+                self.alive.discard(robot_id)
+                self._robot_gone(robot_id)
 
     def _robot_gone(self, robot_id: str) -> None:
         dropped = self._put_down(robot_id, "robot_left")

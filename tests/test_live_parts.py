@@ -76,6 +76,37 @@ def test_a_robot_that_goes_away_puts_down_what_it_carried_and_nothing_counts_twi
     assert np.isfinite(where.x_m)
 
 
+def test_every_token_gone_while_the_worlds_own_link_is_down_costs_no_robot_its_load_and_a_real_leave_still_does():
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(200.0), seed=1)
+    events = logged(live)
+    link = [True]
+    live.service.link_up = lambda: link[0]
+    for _ in range(400):
+        live.run(0.5)
+        if len(live.nodes["c001"].brain.beliefs.load) >= 3:
+            break
+    carried = dict(live.service.carried_by)
+    assert sorted(v for v, r in carried.items() if r == "c001") == sorted(live.nodes["c001"].brain.beliefs.load)
+    # the router restarts: this world is cut off, and every robot's token goes at once
+    link[0] = False
+    for robot_id in live.nodes:
+        live.service.robot_present(robot_id, False)
+    live.run(5.0)  # far past the grace: nobody is judged gone while the world itself is cut off
+    link[0] = True
+    for robot_id in live.nodes:
+        live.service.robot_present(robot_id, True)  # their tokens, declared again once the router is back
+    live.run(2.0)
+    assert [e for e in events if e.event in ("robot_left", "dropped", "robot_joined") and e.stamp_s > 0] == []
+    assert all(live.service.carried_by.get(v) == r for v, r in carried.items() if live.service.world.status[v] == 1)
+    # a robot that leaves for real, the world's link up: gone once the grace is over, its load put down
+    load = sorted(v for v, r in live.service.carried_by.items() if r == "c001")
+    live.nodes.pop("c001").close()
+    live.service.robot_present("c001", False)
+    live.run(1.0)  # two decision ticks: the service judges at its own
+    assert [e.robot_id for e in events if e.event == "robot_left"] == ["c001"]
+    assert [e.victims for e in events if e.event == "dropped"] == ([tuple(load)] if load else [])
+
+
 def test_a_command_on_the_bus_is_acknowledged_by_every_robot_it_names():
     live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
     acks = []

@@ -512,6 +512,14 @@ def test_a_mission_on_an_ordinary_router_and_a_robot_id_used_twice(tmp_path):
         assert twice.returncode == 2
         assert f"robot id 'c001' is already in use in mission '{mission}'" in twice.stderr
         assert len(twice.stderr.strip().splitlines()) == 1
+        # the router dies and comes back: every node loses every token at once, the robots hold, and nobody
+        # counts as gone (the world had put every robot's load down, and the robots were never told)
+        log_path = tmp_path / "m" / "mission.log"
+        wait_for(lambda: log_path.read_text().count('"pick_up"') >= 3, "pick-ups")
+        router.kill()
+        router.wait()
+        time.sleep(2.0)
+        router = start([sys.executable, "-m", "comms.router", "--listen", endpoint], tmp_path / "router2.out")
         assert launcher.wait(timeout=120) == 0, (tmp_path / "mission.out").read_text()
     finally:
         router.terminate()
@@ -519,6 +527,10 @@ def test_a_mission_on_an_ordinary_router_and_a_robot_id_used_twice(tmp_path):
         kill_all(mission)
     results = read_json(tmp_path / "m" / "results.json")
     assert results["rescued"] > 0 and results["nodes_lost"] == []
+    events = read_log(tmp_path / "m" / "mission.log").events
+    assert [e for e in events if e.event in ("robot_left", "dropped")] == []
+    assert {e.robot_id for e in events if e.event == "world_back"} == {"c000", "c001", "c002", "o000", "o001", "o002"}
+    check_log_against_score(events, results["rescued"])
 
 
 @pytest.mark.parametrize("ids, extra, message", [

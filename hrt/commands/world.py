@@ -116,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
     real = WallClock(1.0)
     with open_node(args, "world", clock) as (bus, presence):
         log = MissionLog(args.log, real)
-        service = WorldService(bus, scenario, args.seed, args.mission, clock, log)
+        service = WorldService(bus, scenario, args.seed, args.mission, clock, log,
+                               link_up=_router_link(presence.session))
         presence.watch(service.robot_present)
         if not _alone(bus, presence, real):
             raise UserInputError(f"a world service is already running in mission {args.mission!r} (one world per "
@@ -279,3 +280,11 @@ def _alone(bus, presence, real, settle_s: float = 0.3) -> bool:
     while real.now_s() < until:  # the watch's history tells who is there already
         bus.pump(timeout_s=0.05)
     return not seen.get("world", False)
+
+
+def _router_link(session):
+    """Whether this node reaches a router now, for a node that reached one when it started (a client's link);
+    None for one that never did (a peer, a router itself): its tokens' going is then the only news of a robot."""
+    if not list(session.info.routers_zid()):
+        return None
+    return lambda: bool(list(session.info.routers_zid()))
