@@ -9,6 +9,7 @@ Dask is an optional extra (``pip install -e '.[cluster]'``); it is imported only
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator
@@ -51,8 +52,25 @@ class LocalPool:
             context.set_forkserver_preload([fn.__module__])
         else:
             context = multiprocessing.get_context("spawn")
-        with context.Pool(min(self.workers, count)) as pool:
+        with _safe_path(), context.Pool(min(self.workers, count)) as pool:
             yield from pool.imap_unordered(fn, jobs)
+
+
+@contextlib.contextmanager
+def _safe_path() -> Iterator[None]:
+    """The workers' interpreters (the fork server, spawned workers: ``python -c ...``) started without the current
+    folder at the head of their import path (``PYTHONSAFEPATH``): run from a folder that holds a folder named
+    ``hrt`` (the parent of a clone), they imported that empty folder as hrt, every worker died at its first job,
+    and the pool started new ones without end."""
+    before = os.environ.get("PYTHONSAFEPATH")
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["PYTHONSAFEPATH"]
+        else:
+            os.environ["PYTHONSAFEPATH"] = before
 
 
 class DaskCluster:

@@ -198,3 +198,21 @@ def test_a_scenario_or_map_file_that_is_not_utf8_text_is_one_line(tmp_path, caps
     uses.write_text('name = "uses"\nmap = "latin.toml"\n[team]\ncarrier = 1\n')
     assert main(["run-mission", str(uses)]) == 2
     assert "latin.toml: cannot read map file: not UTF-8 text" in one_error_line(capsys)
+
+
+def test_an_experiment_run_from_a_folder_holding_a_folder_named_hrt_runs_its_workers(tmp_path):
+    # the parent of a clone named hrt: the workers' interpreters took that folder for the package, died at their
+    # first job, and the pool started new ones without end
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "hrt").mkdir()
+    command = Path(sys.executable).parent / "hrt"  # the installed command, as a user runs it (not python -m)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONSAFEPATH", "PYTHONPATH")}
+    done = subprocess.run([str(command), "experiment", "--scenario", "6C", "--trials", "2", "--workers", "2",
+                           "--duration", "20", "--no-figure", "--out", str(tmp_path / "out")],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert len(json.loads((tmp_path / "out" / "results.json").read_text())["trial_results"]) == 2
