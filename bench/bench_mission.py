@@ -83,16 +83,17 @@ def run_default_mission(speed: float) -> None:
 def robots_scenario(n: int, folder: Path) -> Path:
     rows = (n + 9) // 10
     charger_y_m = -(2 * rows + 6)  # below the shelter's rows of berths
+    lowest_m = charger_y_m - 2 * (rows - 1)  # its last row of berths (2 m apart, downwards)
     path = folder / f"bench{n}.toml"
     # the default map's area (y from -10 m), reaching down past the charger's rows where they go lower (a charger
-    # outside the area is refused since 17 Dec; from 30 robots on it was outside)
+    # or berths outside the area are refused since 17 Dec; from 20 robots on they were outside)
     path.write_text(f'''name = "bench{n}"
 robots = "paper"
 cooperative = true
 [map]
 base = "default"
 [map.world.area]
-y_min_m = {-10 if charger_y_m >= -10 else charger_y_m - 2 * rows - 4}
+y_min_m = {-10 if lowest_m >= -10 else lowest_m - 2}
 [map.world.shelter]
 rows = {rows}
 radius_m = 16.0

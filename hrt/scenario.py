@@ -77,6 +77,8 @@ ID_PREFIX = {RobotKind.CARRIER: "c", RobotKind.SUPPLIER: "s", RobotKind.OBSERVER
 # A trial is stepped in Python; past a day of mission time or ten million physics steps it would run for hours.
 MAX_DURATION_S = 86_400.0
 MAX_PHYSICS_STEPS = 10_000_000
+MAX_TEAM = 100_000  # robots of one scenario (the largest bench has 3000)
+MAX_SEARCH_LANES = 10_000  # lanes a searching robot lays over the rescue area (hrt.behaviours.capability)
 
 
 class SimulationSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -213,11 +215,39 @@ class Scenario:
 
 
 def check_simulation(sim: SimulationSpec, where: str) -> None:
+    """The mission is a whole number of physics steps, at least one, at most MAX_PHYSICS_STEPS, and a decision
+    comes every whole number of them: the runner steps in physics steps, so any other time would be rounded to one
+    without a word (a 1 s mission of 5 s steps ran no step at all)."""
     steps = sim.duration_s / sim.physics_dt_s
     if steps > MAX_PHYSICS_STEPS:
         raise UserInputError(
             f"{where}: simulation: duration_s / physics_dt_s = {sim.duration_s:g} / {sim.physics_dt_s:g} = {steps:.3g} "
             f"physics steps, more than {MAX_PHYSICS_STEPS:g}")
+    for name, value in (("duration_s", sim.duration_s), ("decision_dt_s", sim.decision_dt_s)):
+        count = value / sim.physics_dt_s
+        whole = round(count)
+        if whole < 1 or abs(count - whole) > 1e-6 * max(1.0, count):
+            below, above = max(1, math.floor(count)), max(1, math.ceil(count))
+            nearest = sorted({below * sim.physics_dt_s, above * sim.physics_dt_s})
+            raise UserInputError(
+                f"{where}: simulation: {name} = {value:g} s is not a whole number of physics steps of "
+                f"{sim.physics_dt_s:g} s (physics_dt_s): {' or '.join(f'{t:g} s' for t in nearest)}")
+
+
+def check_search_lanes(scenario: "Scenario", where: str) -> None:
+    """A robot that searches lays lanes two sensing ranges apart over the rescue area (hrt.behaviours.capability):
+    a sensing range so short that they would number more than MAX_SEARCH_LANES is refused (1e-9 m made billions of
+    waypoints and ran out of memory)."""
+    width_m = scenario.world.rescue_area.x_max_m - scenario.world.rescue_area.x_min_m
+    for kind, count in scenario.team.items():
+        spec = scenario.robots.kind(kind)
+        if count and spec is not None and width_m / (2.0 * spec.sensing_range_m) > MAX_SEARCH_LANES:
+            least = width_m / (2.0 * MAX_SEARCH_LANES)
+            raise UserInputError(
+                f"{where}: robots.{kind.value}.sensing_range_m = {spec.sensing_range_m:g} m: its search lanes (two "
+                f"sensing ranges apart) over the rescue area's {width_m:g} m would number "
+                f"{width_m / (2.0 * spec.sensing_range_m):.3g}, more than {MAX_SEARCH_LANES:,}: give it at least "
+                f"{least:.3g} m")
 
 
 def check_world(world: WorldSpec, where: str) -> None:
@@ -233,6 +263,12 @@ def check_world(world: WorldSpec, where: str) -> None:
                 raise UserInputError(
                     f"{where}: world.{name}: {axis}_min_m ({low:g}) must be below {axis}_max_m ({high:g})")
     a = world.area
+    r = world.rescue_area
+    if not (a.x_min_m <= r.x_min_m and r.x_max_m <= a.x_max_m and a.y_min_m <= r.y_min_m and r.y_max_m <= a.y_max_m):
+        raise UserInputError(
+            f"{where}: world.rescue_area (x {r.x_min_m:g}..{r.x_max_m:g}, y {r.y_min_m:g}..{r.y_max_m:g}) is not "
+            f"inside the area (x {a.x_min_m:g}..{a.x_max_m:g}, y {a.y_min_m:g}..{a.y_max_m:g}): its victims would lie "
+            f"where no robot may go")
     for name in ("shelter", "charger"):  # robots start there and come back: one outside the area is unreachable
         place = getattr(world, name)
         if not a.contains(place.x_m, place.y_m):
@@ -354,6 +390,9 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
     )
     if scenario.team_size == 0:
         raise UserInputError(f"{where}: team: no robots")
+    if scenario.team_size > MAX_TEAM:  # before anything is made per robot (ten million ids took 2.4 GB)
+        raise UserInputError(f"{where}: team: {scenario.team_size} robots, more than {MAX_TEAM:,} (a mission's limit)")
+    check_search_lanes(scenario, where)
     names = {robot_id for robot_id, _ in scenario.roster()} | {k.value for k in KIND_ORDER} | {"all"}
     for k, (command, given) in enumerate(zip(data.commands, raw.get("commands", ()))):
         for field_name, verb in (("x_m", "goto"), ("y_m", "goto"), ("place", "return")):
@@ -390,12 +429,22 @@ def parse_scenario(text: str, where: str, base: Path | None = None) -> Scenario:
                 f"{where}: a team of {scenario.team_size} robots is larger than the map can place: "
                 f"the {place_name} has {_count(berths, 'berth')} ({_count(place.rows, 'row')} of {place.berths_per_row})"
             )
-        far_m = float(np.hypot(*(berth_positions(place, scenario.team_size) - (place.x_m, place.y_m)).T).max())
+        placed = berth_positions(place, scenario.team_size)
+        far_m = float(np.hypot(*(placed - (place.x_m, place.y_m)).T).max())
         if far_m > place.radius_m:
             raise UserInputError(
                 f"{where}: a team of {scenario.team_size} robots is larger than the map can place: its berths reach "
                 f"{far_m:.1f} m from the {place_name}'s centre, outside its radius of {place.radius_m:g} m"
             )
+        a = scenario.world.area
+        outside = [(x, y) for x, y in placed.tolist() if not a.contains(x, y)]
+        if outside:  # robots would start (or come back) off the map
+            x, y = outside[0]
+            raise UserInputError(
+                f"{where}: the {place_name}'s berths for a team of {scenario.team_size} reach outside the area: "
+                f"{len(outside)} of them, such as ({x:g}, {y:g}) (area x {a.x_min_m:g}..{a.x_max_m:g}, "
+                f"y {a.y_min_m:g}..{a.y_max_m:g}; berths are laid {place.berth_spacing_m:g} m apart in rows of "
+                f"{place.berths_per_row} around ({place.x_m:g}, {place.y_m:g}))")
     return scenario
 
 
@@ -549,6 +598,7 @@ def check_script(scenario: Scenario, where: str) -> None:
             if assertion.resumed_by_s < assertion.at_s:
                 raise UserInputError(f"{where}: assertions[{k}] (paused): resumed_by_s ({assertion.resumed_by_s:g}) "
                                      f"is before at_s ({assertion.at_s:g})")
+            _check_before_end("assertions", k, assertion.at_s, scenario, where)  # else it can only fail
 
 
 def request_refusal(scenario: Scenario, kind: str, victim: int | None, zone: str) -> str:

@@ -47,6 +47,37 @@ def test_a_shelter_or_charger_outside_the_area_and_a_typos_worth_of_victims_are_
     assert parse_scenario(base + "[map.world]\nvictims = 1000000\n", "x.toml").world.victims == 1_000_000
 
 
+@pytest.mark.parametrize("extra, message", [
+    # a count of robots far past any map: refused before anything is made per robot
+    ("[team]\ncarrier = 1000000000000\n", r"team: 1000000000000 robots, more than 100,000"),
+    # lanes two sensing ranges apart over 50 m: 2.5e10 of them
+    ('[robots]\nbase = "paper"\n[robots.carrier]\nsensing_range_m = 1e-9\n',
+     r"robots.carrier.sensing_range_m = 1e-09 m: its search lanes .* would number 2.5e\+10, more than 10,000: give "
+     r"it at least 0.0025 m"),
+    # the berths of a shelter in a corner of the area (a row of 10 berths 2 m apart, centred on it), or laid far
+    # apart, put robots off the map
+    ("[map.world.shelter]\nx_m = -40.0\ny_m = -10.0\n",
+     r"the shelter's berths for a team of 3 reach outside the area: 3 of them, such as \(-49, -10\)"),
+    ("[map.world.shelter]\nberth_spacing_m = 1e5\nradius_m = 1e6\n", r"the shelter's berths for a team of 3 reach "
+     r"outside the area: 3 of them, such as \(-450000, 0\)"),
+    ("[map.world.area]\ny_max_m = 20.0\n", r"world.rescue_area \(x -25..25, y 30..70\) is not inside the area"),
+    # times the runner would round to physics steps without a word
+    ("[map.simulation]\nduration_s = 1.0\nphysics_dt_s = 5.0\n",
+     r"simulation: duration_s = 1 s is not a whole number of physics steps of 5 s \(physics_dt_s\): 5 s"),
+    ("[map.simulation]\nduration_s = 10.3\nphysics_dt_s = 0.25\n", r"duration_s = 10.3 s .* 10.25 s or 10.5 s"),
+    ("[map.simulation]\ndecision_dt_s = 0.5\nphysics_dt_s = 0.3\n", r"decision_dt_s = 0.5 s .* 0.3 s or 0.6 s"),
+    # an assertion at a time the mission never reaches can only fail
+    ('[[commands]]\nat_s = 10.0\nverb = "pause"\ntarget = "c000"\n[[assertions]]\nkind = "paused"\n'
+     'robot = "c000"\nat_s = 500.0\nresumed_by_s = 600.0\n',
+     r"assertions\[0\]: at_s = 500 s is not before the end of the mission \(it lasts 300 s"),
+])
+def test_a_scenario_the_runner_could_only_misread_is_refused_by_name(extra, message):
+    base = 'name = "x"\n[map]\nbase = "paper"\n'
+    team = "" if extra.startswith("[team]") else "[team]\ncarrier = 3\n"
+    with pytest.raises(UserInputError, match=message):
+        parse_scenario(base + team + extra, "x.toml")
+
+
 def test_lockstep_is_refused_a_scripted_mission_it_would_not_run_whole():
     from hrt.scenario import lockstep_refusal
 
