@@ -544,8 +544,11 @@ class RobotBrain:
         if dist <= 1e-9:
             return False
         ahead = heading / dist * min(dist, self._speed() * max(self.look_ahead_s, 1e-3))
+        reach = float(ahead @ ahead)
+        if reach <= 0.0:
+            return False  # capped at 0 m/s (a speed limit of 0 near people): it comes no closer to anyone
         rel = self.people_xy - here
-        t = np.clip((rel @ ahead) / float(ahead @ ahead), 0.0, 1.0)
+        t = np.clip((rel @ ahead) / reach, 0.0, 1.0)
         closest = np.hypot(*(rel - t[:, None] * ahead[None, :]).T)
         now = np.hypot(rel[:, 0], rel[:, 1])
         return bool(((closest < self.safety_rule.clearance_m) & (closest < now - 1e-9)).any())

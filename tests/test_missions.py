@@ -349,3 +349,18 @@ def test_a_shorter_duration_names_the_scripted_entries_it_cuts_off(capsys):
                  "--trials", "1", "--no-figure"]) == 0
     err = capsys.readouterr().err
     assert "before 4 of its scripted entries" in err
+
+
+def test_a_speed_limit_of_zero_near_people_holds_robots_there_without_a_numeric_warning(tmp_path):
+    import warnings
+
+    from hrt.runner import run_trial
+    from hrt.scenario import load_scenario
+
+    (tmp_path / "still.toml").write_text('name = "still"\n[team]\ncarrier = 1\nobserver = 1\n[human_safety]\n'
+                                         'speed_limit_m_s = 0.0\n[[humans]]\nid = "medic1"\nspecialty = "medic"\n'
+                                         'x_m = 0.0\ny_m = 30.0\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # a division by a zero step had warned, and read NaN
+        result = run_trial(load_scenario(tmp_path / "still.toml").with_duration(120.0), 0)
+    assert result.human_rule_breaches == 0
