@@ -489,8 +489,8 @@ def team_specs(scenario: Scenario) -> list[KindSpec]:
 
 def rescue_note(scenario: Scenario) -> str:
     """A line saying why the team can rescue no victim, or some of them never ("" when nothing stands in the
-    way): a team with no robot that carries victims, or victims that need a resource first and no robot that
-    brings one. Such a scenario is still run (it may be the point of a study), but 0 rescued should not come
+    way): a team with no robot that carries victims, victims that need a resource first and no robot that
+    brings one, or victims that need a medic's care and no medic. Such a scenario is still run (it may be the point of a study), but 0 rescued should not come
     as a surprise."""
     specs = team_specs(scenario)
     if not any(spec.capacity > 0 for spec in specs):
@@ -500,6 +500,11 @@ def rescue_note(scenario: Scenario) -> str:
     if share > 0 and not any(spec.resources > 0 for spec in specs):
         return (f"note: scenario {scenario.name}: {100 * share:g} % of its victims need a resource before they "
                 f"can be carried, and no robot of its team brings one (resources 0): those cannot be rescued")
+    care = scenario.world.needs_care_fraction
+    if care > 0 and not any(h.specialty.value == "medic" for h in scenario.humans):
+        return (f"note: scenario {scenario.name}: {100 * care:g} % of its victims need a medic's care before they "
+                f"can be carried, and no medic is in its team ([[humans]] with specialty \"medic\"): those cannot "
+                f"be rescued")
     return ""
 
 

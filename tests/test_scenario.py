@@ -110,7 +110,12 @@ def test_a_team_that_cannot_rescue_is_told_so_and_the_packaged_ones_are_not():
     mixed = parse_scenario('name = "m"\n[team]\ncarrier = 3\nsupplier = 1\n' + paper
                            + "[map.world]\nneeds_supply_fraction = 0.5\n", "m.toml")
     assert rescue_note(mixed) == ""
-    assert [n for n in packaged_names("scenarios") if rescue_note(load_scenario(n))] == []
+    caring = 'name = "c"\n[team]\ncarrier = 3\n' + paper + "[map.world]\nneeds_care_fraction = 1.0\n"
+    assert "100 % of its victims need a medic's care" in rescue_note(parse_scenario(caring, "c.toml"))
+    medic = '[[humans]]\nid = "m1"\nspecialty = "medic"\nx_m = 0.0\ny_m = 30.0\n'
+    assert rescue_note(parse_scenario(caring.replace("[map]", medic + "[map]"), "c.toml")) == ""
+    # humans-0 is the people study's team without a medic: its fifth of victims that need care is the point
+    assert [n for n in packaged_names("scenarios") if rescue_note(load_scenario(n))] == ["humans-0"]
 
 
 def test_a_map_or_scenario_path_that_is_no_file_says_so(tmp_path):
