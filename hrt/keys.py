@@ -44,7 +44,8 @@ _FORBIDDEN = set("/*$#?")
 
 def check_chunk(name: str, what: str = "id") -> str:
     """``name`` if it can be one chunk of a key, else ValueError naming it."""
-    if not name or any(c in _FORBIDDEN for c in name) or name != name.strip():
+    # no whitespace anywhere: the console splits its lines on it, so an id with a space could never be typed
+    if not name or any(c in _FORBIDDEN or c.isspace() for c in name):
         raise ValueError(f"{what} {name!r} cannot be part of a bus key (no '/', '*', '$', '#', '?', spaces or empty)")
     return name
 

@@ -139,6 +139,7 @@ def test_every_message_type_crosses_json_and_back():
 def test_keys_refuse_ids_that_are_not_one_chunk():
     assert keys.robot_state("c000") == "robot/c000/state"
     assert keys.check_chunk("c000") == "c000"
-    for bad in ("", "a/b", "a*", "a b ", "x$y"):
+    # whitespace anywhere (a console's line splits there), not only at the ends
+    for bad in ("", "a/b", "a*", "a b ", "dr who", "tab\there", "x$y"):
         with pytest.raises(ValueError):
             keys.check_chunk(bad)
