@@ -107,6 +107,25 @@ def report(watch: MissionWatch, meta: dict) -> dict:
     }
 
 
+def keep_up_note(doc: dict, decision_dt_s: float, share: float = 0.5) -> str:
+    """A line saying that the robots did not keep up ("" when they did): a robot publishes its state once per
+    decision tick, so one whose states number less than ``share`` of the mission's ticks decided that much less
+    (a machine short of cores for the robots at that speed). Over half the team below it: the outcome says more of
+    the machine than of the team."""
+    seconds = doc.get("mission_time_s") or doc.get("duration_s") or 0.0
+    ticks = seconds / decision_dt_s
+    robots = doc.get("robots", {})
+    if ticks < 10 or not robots:
+        return ""
+    heard = sorted(r["states_heard"] / ticks for r in robots.values())
+    behind = sum(1 for h in heard if h < share)
+    if 2 * behind <= len(heard):
+        return ""
+    return (f"note: {behind} of {len(heard)} robots published less than {100 * share:.0f} % of their decision ticks "
+            f"(median {100 * heard[len(heard) // 2]:.0f} %): this machine did not keep up with them at "
+            f"--speed {doc.get('speed', '?'):g}, so this outcome is not the team's; try a lower --speed")
+
+
 def write_map(watch: MissionWatch, constants, path: Path) -> None:
     """The robots' trajectories over the area, shelter, charger and rescue area (PNG)."""
     import matplotlib

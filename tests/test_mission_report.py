@@ -58,3 +58,17 @@ def test_the_headless_progress_line_counts_only_the_robots_still_reporting(capsy
     watch = SimpleNamespace(tracks=tracks, score=SimpleNamespace(rescued=3))
     _Headless(watch, scenario=None, real=None).update()
     assert capsys.readouterr().err.strip() == "t =    60 s: 3 rescued, 8 robots reporting"
+
+
+def test_a_team_that_did_not_keep_up_is_told_and_one_that_did_is_not():
+    from hrt.mission_report import keep_up_note
+
+    def doc(heard: list[int]) -> dict:  # 60 s of mission at 2 Hz: 120 decision ticks
+        return {"mission_time_s": 60.0, "speed": 30.0,
+                "robots": {f"c{k:03d}": {"states_heard": n} for k, n in enumerate(heard)}}
+
+    assert keep_up_note(doc([118, 120, 119, 117]), 0.5) == ""
+    assert keep_up_note(doc([118, 120, 10, 0]), 0.5) == ""  # two robots lost: the rest kept up
+    note = keep_up_note(doc([30, 2, 2, 118]), 0.5)
+    assert note.startswith("note: 3 of 4 robots published less than 50 % of their decision ticks (median 25 %)")
+    assert "at --speed 30" in note and "try a lower --speed" in note

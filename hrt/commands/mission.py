@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt.mission_script import CommandPlayer
     from hrt.errors import UserInputError
     from hrt.mission_log import commands_obeyed, read_log
-    from hrt.mission_report import MissionWatch, report, write_map
+    from hrt.mission_report import MissionWatch, keep_up_note, report, write_map
     from hrt.output import tell
     from hrt.scenario import cut_off_note, load_scenario, lockstep_refusal, rescue_note, resume_refusal
     from hrt.world_port import constants_of
@@ -324,6 +324,7 @@ def run(args: argparse.Namespace) -> int:
     (args.out / "results.json").write_text(msgspec.json.format(msgspec.json.encode(doc)).decode() + "\n")
     write_map(watch, constants, args.out / "mission_map.png")
     _print_report(doc)
+    tell(keep_up_note(doc, scenario.simulation.decision_dt_s))
     print(f"wrote {args.out / 'results.json'}, {log_path}, {args.out / 'mission_map.png'}", file=err)
     failed_verdicts = [v for v in verdicts if not v["passed"]]
     for v in verdicts:
