@@ -272,7 +272,10 @@ class RobotNode:
         if not self._holding_blind:
             self._holding_blind = True
             self.body.hold()
-            text = f"{self.robot_id}: world service gone, holding until it is back"
+            # gone (its liveliness token went) or there but not answering in time (a loaded machine): the robot
+            # holds either way, and says which
+            text = (f"{self.robot_id}: world service gone, holding until it is back" if not self.world_alive else
+                    f"{self.robot_id}: world service not answering (its sensing timed out), holding until it answers")
             log.warning(text)
             self.bus.publish(keys.LOG, MissionEvent(event="world_lost", stamp_s=self.clock.now_s(),
                                                     robot_id=self.robot_id, detail=text))

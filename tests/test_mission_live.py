@@ -280,7 +280,9 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
     assert final["rescued"] >= rescued_before
     assert final["end"] == "duration reached"
     assert final["speed"] == 20.0 and final["duration_s"] == pytest.approx(400.0, abs=1.0)  # the log's, not defaults
-    lost = {r for r in robots if "world service gone" in (tmp_path / f"{r}.out").read_text()}
+    # (a robot whose sensing was under way at the kill may see it time out before the world's token goes)
+    lost = {r for r in robots if any(said in (tmp_path / f"{r}.out").read_text()
+                                     for said in ("world service gone", "world service not answering"))}
     assert lost == set(robots)
     again = subprocess.run(hrt("world", *common, "--resume", str(log_path)), capture_output=True, text=True,
                            timeout=60, cwd=ROOT)
