@@ -313,3 +313,23 @@ def test_every_robot_sends_its_tree_again_within_ten_seconds_for_a_console_that_
         gaps = [b - a for a, b in zip(stamps, stamps[1:])]
         assert stamps[0] <= dt and max(gaps) <= TREE_REFRESH_S + dt, (robot_id, stamps)
         assert stamps[-1] >= 45.0 - TREE_REFRESH_S - dt
+
+
+def test_a_robot_holds_when_its_world_does_not_answer_and_says_whether_the_world_is_gone_or_only_silent():
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    events = logged(live)
+    live.run(5.0)
+    node = live.nodes["c000"]
+    for s in live.service._subscriptions:  # the world stops answering (a loaded machine), its token still there
+        s.close()
+    node.decide()
+    live.bus.pump()
+    assert node.state().need == "world lost"
+    silent = [e.detail for e in events if e.event == "world_lost" and e.robot_id == "c000"]
+    assert silent == ["c000: world service not answering (its sensing timed out), holding until it answers"]
+    node._holding_blind = False  # a new episode: this time its token goes
+    node.world_present(False)
+    node.decide()
+    live.bus.pump()
+    gone = [e.detail for e in events if e.event == "world_lost" and e.robot_id == "c000"][1:]
+    assert gone == ["c000: world service gone, holding until it is back"]
