@@ -521,6 +521,16 @@ class ZenohBus:
         self._seq += 1
         return data
 
+    def forget_unanswered(self, *keys: str) -> None:
+        """Take back the ``no reply`` counts of ``keys``: requests that asked whether a service was there yet (a
+        node waiting for its world) went unanswered by design, and are not messages the node lost."""
+        for key in keys:
+            per_key = self.dropped.get(key)
+            if per_key is not None:
+                per_key.pop(NO_REPLY, None)
+                if not per_key:
+                    del self.dropped[key]
+
     def endpoint(self, sender: str) -> "ZenohEndpoint":
         """Another sender's handle on this bus (same session, same inbox, same pump): how one process runs
         several robots, each publishing as itself (see :class:`ZenohEndpoint`)."""

@@ -63,6 +63,9 @@ def test_a_whole_mission_rescues_and_its_log_agrees_with_the_score(tmp_path):
     assert {"mission_start", "robot_joined", "pick_up", "drop_off", "mission_end"} <= kinds
     assert (tmp_path / "mission_map.png").stat().st_size > 10_000
     assert processes_of(mission) == []
+    for robot in results["robots"]:  # its asks while the world was not up yet are not reported as lost messages
+        said = (tmp_path / "logs" / f"{robot}.err").read_text()
+        assert "world/start: no reply" not in said and "world/constants: no reply" not in said, said
 
 
 def test_outside_tools_watch_and_command_a_live_mission_and_ctrl_c_ends_it_cleanly(tmp_path):

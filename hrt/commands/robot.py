@@ -183,6 +183,8 @@ def run(args: argparse.Namespace) -> int:
                 bus.pump(timeout_s=0.1)
         if stop():
             return 0
+        # the asks while the world was not there yet went unanswered by design: not drops to report at the end
+        bus.forget_unanswered(keys.WORLD_CONSTANTS, keys.WORLD_START, keys.ASSIGNMENT)
         if (start.scenario, start.seed) != (scenario.name, args.seed):
             # its roster, its map and its victims would not be the world's: it would act on another mission
             raise UserInputError(f"mission {args.mission!r} runs scenario {start.scenario!r} seed {start.seed}, not "
