@@ -4,6 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
+# workers for the in-process tests: one per core, at most 4 (the serial ones, live processes, run after them)
+TEST_WORKERS ?= $(shell n=$$(nproc 2>/dev/null || echo 2); [ $$n -gt 4 ] && n=4; echo $$n)
 
 .PHONY: run test test-interop bench clean
 
@@ -30,7 +32,8 @@ experiment: $(STAMP)
 
 test: $(TEST_STAMP)
 	@command -v tmux >/dev/null || (apt-get update && apt-get install -y tmux) || echo "tmux could not be installed: the terminal test of the console will be skipped"
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -m "not serial and not interop" -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -m "serial and not interop"
 
 # MAVProxy as a second ground station (tests marked interop). Without its optional GUI and map dependencies
 # (which pull about 1 GB: opencv, vtk, wxPython): MAVProxy's console needs only these few MB.

@@ -20,3 +20,24 @@ def _trials_cross_the_wire(monkeypatch):
 
     codec = EnvelopeCodec(MESSAGE_TYPES)
     monkeypatch.setattr(runner, "new_bus", lambda: InMemoryBus(codec))
+
+
+# Modules whose tests run in this process only, on CPU (no real-time processes, sessions, ports or terminals):
+# `make test` runs them side by side over the cores (pytest-xdist), then every other test one at a time, as
+# before, so that nothing timed in real time shares the machine with more than it used to. A module not listed
+# here is serial: a new module is safe by default.
+PARALLEL_SAFE = {
+    "test_arbiter", "test_battery_rounds", "test_brain_shortcuts", "test_capabilities", "test_cli_log",
+    "test_cli_output", "test_cli_theory", "test_console_commands", "test_console_people", "test_console_session",
+    "test_console_view", "test_envelope", "test_experiment", "test_input_limits", "test_kinematics",
+    "test_live_parts", "test_live_people", "test_lockstep_bus", "test_mission_report", "test_missions",
+    "test_montecarlo", "test_needs", "test_negotiation", "test_operator", "test_profile", "test_robot_group",
+    "test_scenario", "test_speed_identity", "test_sweep", "test_team_formation", "test_theory", "test_tick_engine",
+    "test_tree", "test_ugv", "test_world", "test_world_port",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.module.__name__.rsplit(".", 1)[-1] not in PARALLEL_SAFE:
+            item.add_marker(pytest.mark.serial)

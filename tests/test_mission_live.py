@@ -238,9 +238,10 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
         procs += robots.values()
         time.sleep(4.0)  # no world yet: they wait for it (they had given up within two seconds)
         assert all(p.poll() is None for p in robots.values()), [(tmp_path / f"{r}.out").read_text() for r in robots]
-        # 400 s at 20x: 20 s of wall time, so that robots slow to start on a loaded machine still pick up three
-        # victims before the mission ends (with 200 s it timed out twice in full runs at load 8-14)
-        world_argv = hrt("world", *common, "--speed", "20", "--duration", "400", "--log", str(log_path))
+        # 600 s at 20x: 30 s of wall time, so that robots slow to start on a loaded machine still pick up three
+        # victims, and the refusals below run, before the mission ends (with 200 s it timed out twice in full runs
+        # at load 8-14; with 400 s it ended before the kill once the refusals were added)
+        world_argv = hrt("world", *common, "--speed", "20", "--duration", "600", "--log", str(log_path))
         world = start(world_argv, tmp_path / "world.out")
         procs.append(world)
         try:
@@ -252,11 +253,7 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
         assert f"mission {mission!r} runs scenario '3C3O-C' seed 0, not '6C' seed 0" in stranger
         second = refused("world", *common, "--log", str(tmp_path / "second.log"))
         assert f"a world service is already running in mission {mission!r}" in second
-        # a world whose robots never come (another mission's name) runs its time out and says so, exit 1
-        alone = subprocess.run(hrt("world", "--mission", f"{mission}x", "--connect", endpoint, "--scenario", "3C3O-C",
-                                   "--start-timeout", "1", "--speed", "100", "--duration", "20", "--log",
-                                   str(tmp_path / "alone.log")), capture_output=True, text=True, timeout=60, cwd=ROOT)
-        assert alone.returncode == 1 and "no robot of the team took part" in alone.stderr, alone.stderr
+        assert not (tmp_path / "second.log").exists()  # the refused world wrote nothing
         world.kill()
         world.wait()
         before = read_log(log_path)
@@ -269,6 +266,13 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
         assert resumed.wait(timeout=120) == 0, (tmp_path / "resumed.out").read_text()
         for p in robots.values():
             assert p.wait(timeout=30) == 0
+        # a world whose robots never come (another mission's name) runs its time out and says so, exit 1
+        (tmp_path / "alone").mkdir()
+        alone = subprocess.run(hrt("world", "--mission", f"{mission}x", "--connect", endpoint, "--scenario", "3C3O-C",
+                                   "--start-timeout", "1", "--speed", "100", "--duration", "20", "--log",
+                                   str(tmp_path / "alone" / "mission.log")), capture_output=True, text=True,
+                               timeout=60, cwd=ROOT)  # (its own folder: a world writes world_results.json beside it)
+        assert alone.returncode == 1 and "no robot of the team took part" in alone.stderr, alone.stderr
     finally:
         for p in procs:
             if p.poll() is None:
@@ -282,14 +286,14 @@ def test_the_world_killed_mid_mission_robots_hold_and_a_resumed_world_goes_on(tm
     check_log_against_score(after.events, final["rescued"])
     assert final["rescued"] >= rescued_before
     assert final["end"] == "duration reached"
-    assert final["speed"] == 20.0 and final["duration_s"] == pytest.approx(400.0, abs=1.0)  # the log's, not defaults
+    assert final["speed"] == 20.0 and final["duration_s"] == pytest.approx(600.0, abs=1.0)  # the log's, not defaults
     # (a robot whose sensing was under way at the kill may see it time out before the world's token goes)
     lost = {r for r in robots if any(said in (tmp_path / f"{r}.out").read_text()
                                      for said in ("world service gone", "world service not answering"))}
     assert lost == set(robots)
     again = subprocess.run(hrt("world", *common, "--resume", str(log_path)), capture_output=True, text=True,
                            timeout=60, cwd=ROOT)
-    assert again.returncode == 2 and "ended at 400 s (duration reached): there is nothing to resume" in again.stderr
+    assert again.returncode == 2 and "ended at 600 s (duration reached): there is nothing to resume" in again.stderr
 
 
 @pytest.mark.parametrize("args, message", [

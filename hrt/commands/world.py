@@ -115,13 +115,13 @@ def run(args: argparse.Namespace) -> int:
     clock = MissionClock()
     real = WallClock(1.0)
     with open_node(args, "world", clock) as (bus, presence):
+        if not _alone(bus, presence, real):  # (before its log is opened: a refused world writes nothing)
+            raise UserInputError(f"a world service is already running in mission {args.mission!r} (one world per "
+                                 f"mission; --resume only a world that is gone)")
         log = MissionLog(args.log, real)
         service = WorldService(bus, scenario, args.seed, args.mission, clock, log,
                                link_up=_router_link(presence.session))
         presence.watch(service.robot_present)
-        if not _alone(bus, presence, real):
-            raise UserInputError(f"a world service is already running in mission {args.mission!r} (one world per "
-                                 f"mission; --resume only a world that is gone)")
         presence.announce("world")
         if events:
             service.resume(events)
