@@ -256,11 +256,13 @@ def _assignment_request(robot_id: str):
     return ConstantsRequest(robot_id)
 
 
-def _drone_speed_mismatch(body, real, bus, mission_speed: float, stop, beats: int = 3, within_s: float = 5.0) -> str:
+def _drone_speed_mismatch(body, real, bus, mission_speed: float, stop, beats: int = 4, within_s: float = 6.0) -> str:
     """Why the drone's own time does not run at the mission's speed ("" when it does, or when too few heartbeats
     came to tell): its heartbeats come once a second of its time, so on the mission clock (the companion's) one
-    every second when both run at one speed, every K seconds when the mission runs K times faster. The shortest of
-    a few gaps is taken (a heartbeat lost on UDP makes one gap longer, never one shorter)."""
+    every second when both run at one speed, every K seconds when the mission runs K times faster. The mean gap
+    over a few heartbeats is taken: each is stamped when this loop hears it, some milliseconds of real time late
+    (0.4 s of a 40x mission), and one lost on UDP lengthens the mean by a third at most; a drone at half or twice
+    the mission's speed is told apart."""
     stamps: list[float] = []
     last = body.companion.telemetry.heartbeat_s
     until = real.now_s() + within_s
@@ -271,11 +273,10 @@ def _drone_speed_mismatch(body, real, bus, mission_speed: float, stop, beats: in
         if heard is not None and heard != last:
             stamps.append(heard)
             last = heard
-    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
-    if len(gaps) < 2:
+    if len(stamps) < 3:
         return ""
-    gap_s = min(gaps)
-    if 0.6 <= gap_s <= 1.6:
+    gap_s = (stamps[-1] - stamps[0]) / (len(stamps) - 1)
+    if 0.55 <= gap_s <= 1.8:
         return ""
     return (f"runs at about {mission_speed / gap_s:.2g}x, the mission at {mission_speed:g}x (its heartbeats come every "
             f"{gap_s:.2g} s of mission time instead of 1 s): start its hrt uav with --speed {mission_speed:g}")
