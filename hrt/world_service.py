@@ -300,7 +300,8 @@ class WorldService:
             return None
         own_range_m = self.sensing_range_m.get(request.robot_id)
         if own_range_m is None:
-            self.count_dropped(key, f"a sensing for {request.robot_id!r}, which is no robot of this mission")
+            self.count_dropped(key, "a sensing for no robot of this mission",
+                               f"a sensing for {request.robot_id!r}, which is no robot of this mission")
             return None
         range_m = request.range_m
         if range_m > own_range_m:

@@ -250,7 +250,7 @@ def test_a_sensing_sees_only_what_the_named_robots_sensors_could_from_where_it_i
     dropped = {why: n for (key, why), n in service.dropped.items() if key == keys.WORLD_SENSE}
     assert dropped == {f"a sensing range beyond c000's {own_range:g} m": 1,
                        "a sensing for c000 far from its last state": 200,
-                       "a sensing for 'z999', which is no robot of this mission": 1}
+                       "a sensing for no robot of this mission": 1}
     live.service.end("test")
     live.bus.pump()
 
