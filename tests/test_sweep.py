@@ -152,8 +152,8 @@ def small_sweep():
 
 
 def test_the_cooperative_team_rescues_the_most_on_every_map(small_sweep):
-    # In the README's sweep (12 maps x 10 trials) 3C3O-C rescued the most on 12 of 12 maps, its smallest lead a
-    # log ratio of 0.14 (91.7 against 79.8), far beyond the trial-to-trial spread of two trials. Required: all
+    # In the README's sweep (12 maps x 10 trials) 3C3O-C rescued the most on 12 of 12 maps, its smallest lead 9.6 %
+    # (98.3 against 6C's 89.7; 13 % and more on the other maps), beyond the spread of two trials. Required: all
     # maps here. The full rescued ordering held on only 7 of those 12 maps, so it is not required of any map.
     for m in small_sweep.maps:
         means = {s.name: m.experiment.summary(s.name, "rescued").mean for s in m.experiment.scenarios}
@@ -161,8 +161,9 @@ def test_the_cooperative_team_rescues_the_most_on_every_map(small_sweep):
 
 
 def test_the_cooperative_team_spends_less_per_rescue_than_the_teams_with_observers_on_every_map(small_sweep):
-    # README sweep: 3C3O-C below 6O and below 3C3O-NC on 12 of 12 maps (but below 6C on only 7: carriers that
-    # sense 2 m or more spend less alone). Required: all maps here, against 6O and 3C3O-NC only.
+    # README sweep: 3C3O-C below 6O and below 3C3O-NC on 12 of 12 maps, the smallest margin 10.7 % (but below 6C
+    # on only 7: on each of the 5 others the carriers sense 2 m or more). Required: all maps here, against 6O and
+    # 3C3O-NC only.
     for m in small_sweep.maps:
         energy = {s.name: m.experiment.summary(s.name, "energy_per_rescued").mean for s in m.experiment.scenarios}
         assert energy["3C3O-C"] < min(energy["6O"], energy["3C3O-NC"]), (m.draw.name, energy)
