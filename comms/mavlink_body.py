@@ -16,6 +16,12 @@ full pack, and ignores ``goto``/``hold`` meanwhile, as the kinematic fleet does.
 usual. ``stop`` still wins: it abandons the charge (hovering if still in the air). A refused step makes it FAULT.
 A ``goto`` during a :meth:`busy` period is kept and started when the period ends (the body stays in place).
 
+Another station flies the vehicle: when the vehicle accepts a mode change, a return, a landing, a pause, a
+reposition or a mission from any other station (a ground station, an SDK; the vehicle sends its COMMAND_ACKs to
+every peer), or its own failsafe acts (a STATUSTEXT of severity CRITICAL), the body yields: it latches STOPPED
+without sending anything more (a hold or a reposition of its own would undo what they did), says so once through
+:meth:`take_notes`, and flies again only after :meth:`release` (an operator's ``release``).
+
 Mode of the body: FAULT while the vehicle is not heard (no HEARTBEAT within the companion's link timeout) or
 after a refused step (``last_error`` says which); STOPPED while latched; CHARGING during a charge; MOVING
 while a goto is being set up or the drone moves; HOLDING when it hovers still; IDLE on the ground, disarmed.
@@ -86,6 +92,33 @@ class MavlinkBody:
         self._busy_until_s = -math.inf
         self._deferred_goto: tuple[float, float, float, float | None] | None = None  # asked for while busy
         self._charge: _Charge | None = None
+        self._taken_over = ""  # another station (or the vehicle's failsafe) flies it: what it did
+        self._notes: list[str] = []  # what happened to the body that its owner should tell (take_notes)
+
+    def take_notes(self) -> list[str]:
+        """What happened to the body since the last call that is news for the mission (a ground station or a
+        failsafe took the vehicle over), one line each; the node puts them on the mission log."""
+        notes, self._notes = self._notes, []
+        return notes
+
+    @property
+    def taken_over(self) -> str:
+        """What took the vehicle from this body ("" while it is this body's to fly)."""
+        return self._taken_over
+
+    def _yield_vehicle(self, what: str) -> None:
+        """Another station's command was accepted, or the vehicle's failsafe acted: the vehicle is theirs. The
+        body latches STOPPED without sending anything (a hold or reposition of its own would undo what they did)
+        and stays so until :meth:`release` (the mission operator's ``release``) hands the vehicle back."""
+        if self._taken_over:
+            return
+        self._taken_over = what
+        self._stopped = True
+        self._charge = self._deferred_goto = None
+        self._goal, self._accepted_goal, self._phase, self._pending = None, None, None, None
+        self.last_error = f"taken over: {what}; release() hands it back"
+        self._notes.append(f"{self.robot_id}: its drone was taken over ({what}): it no longer flies it until an "
+                           f"operator's release")
 
     @property
     def last_error(self) -> str:
@@ -150,8 +183,8 @@ class MavlinkBody:
             self._begin("taking_off", self.companion.takeoff(alt))
 
     def hold(self) -> None:
-        if self._charge is not None:
-            return  # landing or on the ground to charge: nothing to hold
+        if self._charge is not None or self._taken_over:
+            return  # landing or on the ground to charge, or flown by another: nothing to hold
         self._deferred_goto = None
         self._goal = self._accepted_goal = None
         self._phase = None
@@ -213,14 +246,23 @@ class MavlinkBody:
         self._advance_charge()
 
     def release(self) -> None:
+        """Undo the latched stop; a vehicle another station took over is this body's to fly again."""
         self._stopped = False
+        if self._taken_over:
+            self._taken_over = ""
+            self.last_error = ""
+            self.companion.taken_over.clear()  # what they did before the hand-back is not news any more
 
     def land(self) -> None:
+        if self._taken_over:
+            return
         self._goal, self._accepted_goal, self._phase, self._pending = None, None, None, None
         self._charge = self._deferred_goto = None
         self.companion.land()
 
     def return_home(self) -> None:
+        if self._taken_over:
+            return
         self._goal, self._accepted_goal, self._phase, self._pending = None, None, None, None
         self._charge = self._deferred_goto = None
         self.companion.return_to_launch()
@@ -228,6 +270,8 @@ class MavlinkBody:
     def update(self) -> None:
         """Read the link and move a goto along: arm -> take off -> climb -> reposition."""
         self.companion.poll()
+        while self.companion.taken_over:
+            self._yield_vehicle(self.companion.taken_over.popleft())
         if self._frame is None:
             home = self.companion.telemetry.home
             if home is not None:

@@ -46,6 +46,14 @@ COMPANION_COMPONENT_ID = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
 # From ArduPilot's dialect (ardupilotmega.xml), not in ``common``: param1 bitmask of batteries, param2 percentage.
 MAV_CMD_BATTERY_RESET = 42651
 HEARTBEAT_INTERVAL_S = 1.0
+# commands by which another station (a ground station, an SDK) takes the vehicle over when the vehicle accepts them
+TAKING_COMMANDS = {
+    mavlink.MAV_CMD_DO_SET_MODE: "a mode change", mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "a return to launch",
+    mavlink.MAV_CMD_NAV_LAND: "a landing", mavlink.MAV_CMD_NAV_TAKEOFF: "a take-off",
+    mavlink.MAV_CMD_DO_PAUSE_CONTINUE: "a pause or continue", mavlink.MAV_CMD_DO_REPOSITION: "a reposition",
+    mavlink.MAV_CMD_MISSION_START: "a mission start", mavlink.MAV_CMD_COMPONENT_ARM_DISARM: "an arm or disarm",
+    mavlink.MAV_CMD_NAV_LOITER_UNLIM: "a loiter", 262: "a standard mode change",  # MAV_CMD_DO_SET_STANDARD_MODE
+}
 
 
 class CommandResult(StrEnum):
@@ -211,6 +219,9 @@ class MavlinkCompanion:
         self._awaiting_reason: PendingCommand | None = None
         self._statustext_parts: dict[int, dict[int, str]] = {}  # id -> chunk_seq -> text
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=32)  # (severity, text), newest last
+        # what another station, or the vehicle's failsafe, did to the vehicle: one line each, newest last, for the
+        # owner to take (MavlinkBody yields the vehicle to them)
+        self.taken_over: deque[str] = deque(maxlen=32)
         self.bad_frames = 0
         now = clock.now_s()
         self._telemetry = UavTelemetry(
@@ -506,6 +517,8 @@ class MavlinkCompanion:
             if text is None:
                 return False  # a chunk of a longer text; the rest is still to come
             self.statustexts.append((msg.severity, text))
+            if msg.severity <= mavlink.MAV_SEVERITY_CRITICAL:  # the vehicle's own failsafe acting (hrt uav's)
+                self.taken_over.append(f"the vehicle's failsafe: {text}")
             # A vehicle explains a refusal in the STATUSTEXT that follows its COMMAND_ACK.
             if self._awaiting_reason is not None:
                 if not self._awaiting_reason.detail:
@@ -538,10 +551,14 @@ class MavlinkCompanion:
 
     def _on_ack(self, msg) -> None:
         target_system = getattr(msg, "target_system", 0)
-        if target_system not in (0, self.conn.mav.srcSystem):
-            return
         target_component = getattr(msg, "target_component", 0)
-        if target_component not in (0, self.conn.mav.srcComponent):
+        ours = (target_system in (0, self.conn.mav.srcSystem) and target_component in (0, self.conn.mav.srcComponent))
+        if not ours:
+            # the vehicle answers every peer's command to all its peers: one it accepted from another station
+            # that flies it (a mode, a return, a landing, a pause, a mission) means that station took it
+            if msg.result == mavlink.MAV_RESULT_ACCEPTED and msg.command in TAKING_COMMANDS:
+                self.taken_over.append(f"{TAKING_COMMANDS[msg.command]} accepted from system {target_system} "
+                                       f"component {target_component}")
             return
         pending = self._pending.get(msg.command)
         if pending is None or pending.done:

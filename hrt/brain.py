@@ -32,7 +32,7 @@ from hrt import keys
 from hrt.messages import (Awards, Bid, Command, ConflictGroup, Release, ReportBatch, RequestStatus, Sighting,
                           TaskOrder, TeamAssignment, VictimReport)
 from hrt.needs import Beliefs, NeedThresholds
-from hrt.operator import OperatorOrders, targets
+from hrt.operator import ESTOP, OperatorOrders, targets
 from hrt.tick_engine import TickEngine
 from hrt.world_port import WorldPort
 
@@ -389,6 +389,14 @@ class RobotBrain:
         if not targets(command, b.robot_id, b.kind.value):
             self.orders.ack(command, "rejected", f"target {command.target!r} is not {b.robot_id}", self.clock.now_s())
             return False
+        if command.verb == "release" and getattr(self.body, "taken_over", "") and self.orders.mode != ESTOP:
+            # a drone another station (or its failsafe) took over: release hands it back to this robot
+            now = self.clock.now_s()
+            self.body.release()
+            self.orders.ack(command, "accepted", stamp_s=now)
+            self.orders.obeyed += 1
+            self.orders.ack(command, "done", stamp_s=now)
+            return True
         if not self.orders.take(command, self.constants, self.clock.now_s()):
             return False
         if command.verb == "estop":

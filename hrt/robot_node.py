@@ -280,10 +280,20 @@ class RobotNode:
             self.bus.publish(keys.LOG, MissionEvent(event="world_lost", stamp_s=self.clock.now_s(),
                                                     robot_id=self.robot_id, detail=text))
 
+    def _tell_body_notes(self) -> None:
+        """What happened to the body that is news for the mission (a drone's body: another station or its failsafe
+        took the vehicle over) goes on the log as ``taken_over``."""
+        take = getattr(self.body, "take_notes", None)
+        for note in take() if take is not None else ():
+            log.warning(note)
+            self.bus.publish(keys.LOG, MissionEvent(event="taken_over", stamp_s=self.clock.now_s(),
+                                                    robot_id=self.robot_id, detail=note))
+
     # -- the decision tick --------------------------------------------------------------------------------
 
     def decide(self) -> None:
         """One decision: sense through the world, tick the tree, publish acks, state and tree."""
+        self._tell_body_notes()
         xy = self.body.xy
         if not (math.isfinite(xy[0]) and math.isfinite(xy[1])):
             self.publish_state()  # a body that lost its position holds until it has one again

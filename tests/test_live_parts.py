@@ -333,3 +333,22 @@ def test_a_robot_holds_when_its_world_does_not_answer_and_says_whether_the_world
     live.bus.pump()
     gone = [e.detail for e in events if e.event == "world_lost" and e.robot_id == "c000"][1:]
     assert gone == ["c000: world service gone, holding until it is back"]
+
+
+def test_release_hands_a_taken_over_drone_back_to_its_robot_without_an_estop_and_is_refused_otherwise():
+    live = LiveInProcess(load_scenario("3C3O-C").with_duration(60.0), seed=0)
+    acks = []
+    live.bus.subscribe(keys.ALL_ACKS, lambda key, a: acks.append(a))
+    live.run(2.0)
+    drone = live.nodes["o000"].body
+    released = []
+    drone.taken_over = "a return to launch accepted from system 255 component 190"  # as MavlinkBody says it
+    drone.release = lambda: released.append(True)
+    for target in ("o000", "c000"):  # c000's body was taken by nobody: nothing to release
+        live.bus.publish(keys.robot_cmd(target), Command(command_id=f"r-{target}", verb="release", target=target,
+                                                         operator="op"))
+    live.bus.pump()
+    live.run(1.0)
+    said = {(a.robot_id, a.status) for a in acks}
+    assert {("o000", "accepted"), ("o000", "done")} <= said and released == [True]
+    assert ("c000", "rejected") in said and ("c000", "accepted") not in said

@@ -542,3 +542,54 @@ def test_a_charge_with_a_bad_duration_or_while_stopped_is_ignored_and_said_so(li
     assert "stopped" in body.last_error
     link.run(3.0)
     assert body.state().mode == BodyMode.STOPPED and link.endpoint.counters.commands.get(BATTERY_RESET, 0) == 0
+
+
+@pytest.mark.parametrize("how", ["ground station", "failsafe"])
+def test_a_drone_another_station_or_its_failsafe_takes_is_left_to_them_until_released(link, how):
+    import socket
+
+    from pymavlink.dialects.v20 import common as dialect
+
+    body = MavlinkBody(link.companion, "uav1", cruise_alt_m=15.0)
+
+    def step_until(condition, timeout_s: float):
+        deadline = link.clock.now_s() + timeout_s
+        while link.clock.now_s() < deadline:
+            state = body.state()
+            if condition(state):
+                return state
+            link.pump()
+        raise AssertionError(f"not in {timeout_s} s: {body.state()} {body.last_error}")
+
+    step_until(lambda s: s.mode == BodyMode.IDLE, 5.0)
+    body.goto(60.0, 80.0, 8.0)  # 100 m out
+    step_until(lambda s: s.mode == BodyMode.MOVING and math.hypot(*s.position_m[:2]) > 20.0, 60.0)
+    station = wrap(socket.socket(socket.AF_INET, socket.SOCK_DGRAM))
+    gcs = dialect.MAVLink(None, srcSystem=255, srcComponent=190)  # an operator's ground station
+    try:
+        if how == "ground station":  # it sends a return to launch
+            frame = gcs.command_long_encode(1, 1, dialect.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0, 0, 0, 0, 0, 0, 0, 0)
+        else:  # it shrinks the fence under the drone: the vehicle's failsafe returns it home
+            frame = gcs.param_set_encode(1, 1, b"FENCE_RADIUS_M", 10.0, dialect.MAV_PARAM_TYPE_REAL32)
+        station.sendto(frame.pack(gcs), link.endpoint.local_address)
+        taken = step_until(lambda s: s.mode == BodyMode.STOPPED, 5.0)
+    finally:
+        station.close()
+    notes = body.take_notes()
+    assert len(notes) == 1 and "its drone was taken over" in notes[0]
+    assert ("a return to launch accepted from system 255" in body.taken_over if how == "ground station"
+            else body.taken_over.startswith("the vehicle's failsafe: "))
+    # the body sends nothing of its own: the vehicle goes home as it was told, whatever the brain asks
+    body.goto(60.0, 80.0, 8.0)
+    body.hold()
+    home = step_until(lambda s: math.hypot(*s.position_m[:2]) < 2.0, 90.0)
+    assert home.mode == BodyMode.STOPPED and body.take_notes() == []
+    assert math.hypot(*home.position_m[:2]) < math.hypot(*taken.position_m[:2])
+    if how == "failsafe":
+        link.endpoint.autopilot.params.set("FENCE_RADIUS_M", 500.0, dialect.MAV_PARAM_TYPE_REAL32)
+    # handed back: it flies again
+    body.release()
+    assert body.taken_over == ""
+    body.goto(20.0, 20.0, 8.0)
+    step_until(lambda s: s.mode == BodyMode.HOLDING and math.hypot(s.position_m[0] - 20.0, s.position_m[1] - 20.0) < 1.5,
+               90.0)
