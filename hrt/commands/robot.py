@@ -278,8 +278,8 @@ def _drone_speed_mismatch(body, real, bus, mission_speed: float, stop, beats: in
     gap_s = (stamps[-1] - stamps[0]) / (len(stamps) - 1)
     if 0.55 <= gap_s <= 1.8:
         return ""
-    return (f"runs at about {mission_speed / gap_s:.2g}x, the mission at {mission_speed:g}x (its heartbeats come every "
-            f"{gap_s:.2g} s of mission time instead of 1 s): start its hrt uav with --speed {mission_speed:g}")
+    return (f"runs at about {round(mission_speed / gap_s, 1):g}x, the mission at {mission_speed:g}x (its heartbeats "
+            f"come every {gap_s:.2g} s of mission time instead of 1 s): start its hrt uav with --speed {mission_speed:g}")
 
 
 def _mavlink_body(args, address, origin, clock):
