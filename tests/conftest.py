@@ -1,6 +1,14 @@
 """Every test keeps mission credentials (hrt mission writes them under $HRT_STATE_DIR) in its own folder."""
 
+import signal
+
 import pytest
+
+# A suite started in the background by a shell without job control (`make test &` in a script) inherits SIGINT
+# ignored, and so would every process it starts: `hrt mission` would then never see the Ctrl-C the tests send it.
+# The default, again, for this process and (being a handler, not an ignore) for what it execs.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(autouse=True)
