@@ -88,6 +88,21 @@ def link():
     loop.close()
 
 
+def body_stepper(link: Loopback, body: MavlinkBody):
+    """``step_until(condition, timeout_s)``: step the loopback until the body's state meets ``condition``; it."""
+
+    def step_until(condition, timeout_s: float):
+        deadline = link.clock.now_s() + timeout_s
+        while link.clock.now_s() < deadline:
+            state = body.state()
+            if condition(state):
+                return state
+            link.pump()
+        raise AssertionError(f"body did not get there in {timeout_s} s: {body.state()} {body.last_error}")
+
+    return step_until
+
+
 def airborne(link: Loopback, rel_alt_m: float = 20.0) -> None:
     link.until(lambda t: t.heartbeat_s is not None and t.position is not None, 5.0, "telemetry")
     link.do(link.companion.arm())
@@ -329,14 +344,7 @@ def test_the_body_adapter_flies_a_goto_from_the_ground_and_latches_stop(link):
     body = MavlinkBody(link.companion, "uav1", cruise_alt_m=15.0)
     assert isinstance(body, Body)
 
-    def step_until(condition, timeout_s: float):
-        deadline = link.clock.now_s() + timeout_s
-        while link.clock.now_s() < deadline:
-            state = body.state()
-            if condition(state):
-                return state
-            link.pump()
-        raise AssertionError(f"body did not get there in {timeout_s} s: {body.state()} {body.last_error}")
+    step_until = body_stepper(link, body)
 
     idle = step_until(lambda s: s.mode == BodyMode.IDLE, 5.0)
     assert math.hypot(idle.position_m[0], idle.position_m[1]) < 0.5 and idle.energy_fraction > 0.95
@@ -552,14 +560,7 @@ def test_a_drone_another_station_or_its_failsafe_takes_is_left_to_them_until_rel
 
     body = MavlinkBody(link.companion, "uav1", cruise_alt_m=15.0)
 
-    def step_until(condition, timeout_s: float):
-        deadline = link.clock.now_s() + timeout_s
-        while link.clock.now_s() < deadline:
-            state = body.state()
-            if condition(state):
-                return state
-            link.pump()
-        raise AssertionError(f"not in {timeout_s} s: {body.state()} {body.last_error}")
+    step_until = body_stepper(link, body)
 
     step_until(lambda s: s.mode == BodyMode.IDLE, 5.0)
     body.goto(60.0, 80.0, 8.0)  # 100 m out
