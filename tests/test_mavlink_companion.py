@@ -89,7 +89,8 @@ def link():
 
 
 def body_stepper(link: Loopback, body: MavlinkBody):
-    """``step_until(condition, timeout_s)``: step the loopback until the body's state meets ``condition``, and return that state."""
+    """``step_until(condition, timeout_s)``: step the loopback until the body's state meets ``condition``, and
+    return that state."""
 
     def step_until(condition, timeout_s: float):
         deadline = link.clock.now_s() + timeout_s
