@@ -24,21 +24,20 @@ class WorldUnreachable(RuntimeError):
 
 
 class BusWorld:
-    def __init__(self, bus: Bus, robot_id: str, timeout_s: float = 1.0, constants: MissionConstants | None = None,
-                 attempts: int = 10) -> None:
+    def __init__(self, bus: Bus, robot_id: str, timeout_s: float = 1.0, constants: MissionConstants | None = None
+                 ) -> None:
+        """Asks the mission constants once (unless given): :class:`WorldUnreachable` when no world answers. A
+        caller that waits for a world that comes later asks again until its own deadline (``hrt robot``): with
+        no world on the bus a query comes back at once, so tries are no measure of time."""
         self.bus = bus
         self.robot_id = robot_id
         self.timeout_s = float(timeout_s)
         self.reachable = True
         self.unanswered = 0  # requests that got no answer
         if constants is None:
-            for _ in range(max(1, attempts)):
-                constants = bus.request(keys.WORLD_CONSTANTS, ConstantsRequest(robot_id), self.timeout_s)
-                if isinstance(constants, MissionConstants):
-                    break
-            else:
-                raise WorldUnreachable(f"the world service did not answer on {keys.WORLD_CONSTANTS} "
-                                       f"({attempts} tries of {self.timeout_s:g} s)")
+            constants = bus.request(keys.WORLD_CONSTANTS, ConstantsRequest(robot_id), self.timeout_s)
+            if not isinstance(constants, MissionConstants):
+                raise WorldUnreachable(f"the world service did not answer on {keys.WORLD_CONSTANTS}")
         self.constants = constants
 
     def _ask(self, key: str, request, kind: type, deliver_urgent: bool = False):

@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         first = None
         while first is None:
             try:
-                first = BusWorld(buses[ids[0]], ids[0], timeout_s=1.0, attempts=1)
+                first = BusWorld(buses[ids[0]], ids[0], timeout_s=1.0)
             except WorldUnreachable:
                 if stop():
                     return 0  # (as a stop while waiting for the mission's start)
