@@ -277,9 +277,9 @@ def run(args: argparse.Namespace) -> int:
                         break
                     lost.append(child.name)
                     if child is world and not args.lockstep:  # (a lockstep mission's time stops with its world)
-                        print(_world_lost_hint(child, watch_time(watch), resume_refusal(scenario)), file=err,
-                              flush=True)
-                        if not resume_refusal(scenario):
+                        refusal = resume_refusal(scenario)
+                        print(_world_lost_hint(child, watch_time(watch), refusal), file=err, flush=True)
+                        if not refusal:
                             # in real time, so that it ends even if every robot has gone quiet too
                             resume_by[0] = real.now_s() + max(0.0, scenario.simulation.duration_s + RESUME_GRACE_S
                                                               - watch_time(watch)) / args.speed
@@ -534,15 +534,15 @@ def _world_lost_hint(world, now_s: float, refusal: str = "") -> str:
     be resumed (``refusal``, :func:`hrt.scenario.resume_refusal`), why it ends now."""
     import shlex
 
+    lost = (f"hrt mission: the world service ended with code {world.process.returncode} at {now_s:.0f} s of the "
+            f"mission: every robot holds.")
     if refusal:
-        return (f"hrt mission: the world service ended with code {world.process.returncode} at {now_s:.0f} s of the "
-                f"mission: every robot holds. The mission {refusal}: it ends now")
+        return f"{lost} The mission {refusal}: it ends now"
     argv = list(world.argv)
     if "--log" in argv:
         argv[argv.index("--log")] = "--resume"
-    return (f"hrt mission: the world service ended with code {world.process.returncode} at {now_s:.0f} s of the "
-            f"mission: every robot holds. To go on, resume it from its log: {shlex.join(argv)} "
-            f"(the mission ends {RESUME_GRACE_S:g} s past its duration if no world ends it; Ctrl-C ends it now)")
+    return (f"{lost} To go on, resume it from its log: {shlex.join(argv)} (the mission ends {RESUME_GRACE_S:g} s "
+            f"past its duration if no world ends it; Ctrl-C ends it now)")
 
 
 def watch_time(watch) -> float:

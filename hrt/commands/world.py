@@ -275,10 +275,11 @@ def _resumable_events(args: argparse.Namespace, scenario) -> list:
 def _alone(bus, presence, real, settle_s: float = 0.3) -> bool:
     """No other world service's liveliness token is on the bus (``alive/world``): a mission has one world."""
     seen: dict[str, bool] = {}
-    presence.watch(lambda node, alive: seen.__setitem__(node, alive), node_expr="world")
+    watch = presence.watch(lambda node, alive: seen.__setitem__(node, alive), node_expr="world")
     until = real.now_s() + settle_s
     while real.now_s() < until:  # the watch's history tells who is there already
         bus.pump(timeout_s=0.05)
+    watch.close()
     return not seen.get("world", False)
 
 
